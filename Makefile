@@ -1,0 +1,59 @@
+# Front door. `make demo` sets everything up and runs the main job; `make test` runs the tests.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+BUILD := fmus/build
+FMUS := actuator valve line chamber cylinder
+
+CC ?= cc
+CFLAGS := -std=c99 -O2 -fPIC -Wall -Wextra -Werror -fvisibility=hidden
+INCLUDES = -I fmus/$* -I fmus/fmi -I models -I $(BUILD)
+MODEL_SOURCES := $(wildcard models/*.c)
+MODEL_HEADERS := $(wildcard models/*.h) $(wildcard fmus/fmi/*.h)
+
+.PHONY: all setup fmus test bench demo refs clean
+.DELETE_ON_ERROR:
+
+all: fmus
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q -e '.[test]'
+	touch $@
+
+fmus: $(FMUS:%=$(BUILD)/%.fmu) $(BUILD)/libpneumatic.so $(BUILD)/fmu_host
+
+$(BUILD)/valve_tables.h: $(wildcard models/valves/*.csv) fmus/fmi/valve_tables.awk
+	@mkdir -p $(BUILD)
+	awk -v max=8 -f fmus/fmi/valve_tables.awk $(wildcard models/valves/*.csv) > $@
+
+# One FMU: the model description is generated from the same config.h the binary is compiled from.
+$(BUILD)/%.fmu: fmus/%/config.h fmus/%/model.c fmus/fmi/fmu.c fmus/fmi/solver.c fmus/fmi/modeldescription.c \
+		$(MODEL_SOURCES) $(MODEL_HEADERS) $(BUILD)/valve_tables.h
+	@rm -rf $(BUILD)/$* && mkdir -p $(BUILD)/$*/binaries/linux64
+	$(CC) $(CFLAGS) $(INCLUDES) fmus/fmi/modeldescription.c -o $(BUILD)/$*/modeldescription -lm
+	$(BUILD)/$*/modeldescription > $(BUILD)/$*/modelDescription.xml && rm $(BUILD)/$*/modeldescription
+	$(CC) $(CFLAGS) $(INCLUDES) -shared -Wl,-z,defs fmus/$*/model.c fmus/fmi/fmu.c fmus/fmi/solver.c \
+		$(MODEL_SOURCES) -o $(BUILD)/$*/binaries/linux64/$*.so -lm
+	cd $(BUILD)/$* && rm -f ../$*.fmu.part && zip -q -r ../$*.fmu.part modelDescription.xml binaries && mv ../$*.fmu.part ../$*.fmu
+
+# The component physics as a plain shared library, for the Python controllers' models (ctypes).
+$(BUILD)/libpneumatic.so: $(MODEL_SOURCES) $(MODEL_HEADERS)
+	@mkdir -p $(BUILD)
+	$(CC) $(CFLAGS) -I models -shared -Wl,-z,defs $(MODEL_SOURCES) -o $@ -lm -fvisibility=default
+
+# The non-Python FMU importer used by the tests.
+$(BUILD)/fmu_host: tests/host/fmu_host.c fmus/fmi/fmi2.h
+	@mkdir -p $(BUILD)
+	$(CC) -std=c99 -O2 -Wall -Wextra -Werror -I fmus/fmi tests/host/fmu_host.c -o $@ -ldl
+
+test: setup fmus
+	$(PY) -m pytest -q
+
+bench: setup fmus
+	$(PY) -m cosim bench
+
+clean:
+	rm -rf $(BUILD) out

@@ -1,0 +1,33 @@
+/* Variable-volume gas chamber. State [p (Pa), T (K)].
+ *   isothermal:  dp/dt = (R T0 m_in - p dV/dt) / V,                         T = T0
+ *   polytropic:  dp/dt = n (R T0 m_in - p dV/dt) / V,                       T = T0
+ *   adiabatic with convective wall exchange (Herzig et al. 2018, eq. 11):
+ *     dp/dt = gamma/V (R T_m q_m - p dV/dt) + (gamma - 1)/V hS (T_wall - T)
+ *     dT/dt = T/(p V) ((1 - gamma) p dV/dt + R (gamma T_m - T) q_m + (gamma - 1) hS (T_wall - T))
+ *   with T_m the temperature of the entering air for inflow and T for outflow. */
+#ifndef CHAMBER_H
+#define CHAMBER_H
+
+#include <stddef.h>
+
+typedef enum { CHAMBER_ISOTHERMAL = 0, CHAMBER_POLYTROPIC = 1, CHAMBER_CONVECTIVE = 2 } ChamberHeat;
+
+typedef struct {
+    int heat;                   /* ChamberHeat */
+    double polytropic_exponent; /* n, 1, used when heat = CHAMBER_POLYTROPIC */
+    double heat_conductance;    /* h S, W/K, used when heat = CHAMBER_CONVECTIVE */
+    double wall_temperature;    /* K: T0 of the isothermal and polytropic models, T_wall of the convective one */
+} ChamberParams;
+
+#define CHAMBER_STATES 2
+
+int chamber_check(const ChamberParams *p, char *message, size_t size);
+
+/* Derivatives of [p, T] for inflow m_flow (kg/s) at temperature T_in (K), volume V (m^3) and its rate dV/dt. */
+void chamber_derivatives(const ChamberParams *p, const double *x, double m_flow, double T_in, double V,
+                         double dVdt, double *dx);
+
+/* Air mass in the chamber, kg. */
+double chamber_mass(const double *x, double V);
+
+#endif

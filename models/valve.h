@@ -1,0 +1,39 @@
+/* 4-way proportional spool valve: ISO 6358 flow through each metering edge. */
+#ifndef VALVE_H
+#define VALVE_H
+
+#include <stddef.h>
+
+#define VALVE_TABLE_MAX 8
+
+typedef struct {
+    int points;                                /* rows used in the calibration table */
+    double opening[VALVE_TABLE_MAX];           /* edge opening s, 1, strictly increasing from 0 to 1 */
+    double conductance[VALVE_TABLE_MAX];       /* sonic conductance C(s), m^3/(s Pa), non-decreasing */
+    double critical_ratio[VALVE_TABLE_MAX];    /* critical pressure ratio b(s), 1 */
+    double laminar_ratio;                      /* pressure ratio above which the flow is linear in the drop, 1 */
+} ValveTable;
+
+/* Check the table; on a problem write a message naming it and return nonzero. */
+int valve_table_check(const ValveTable *table, char *message, size_t size);
+
+/* Sonic conductance C (m^3/(s Pa)) and critical ratio b of one edge at opening s (s <= 0: leakage row). */
+void valve_edge(const ValveTable *table, double s, double *conductance, double *critical_ratio);
+
+/* Mass flow (kg/s) through an orifice of conductance C and critical ratio b between pressures p1 and p2 (Pa).
+ * Positive from 1 to 2; reverse flow when p2 > p1. temperature_1/2 are the stagnation temperatures (K) on each
+ * side (the upstream one is used). */
+double iso6358_mass_flow(double conductance, double critical_ratio, double laminar_ratio, double p1, double p2,
+                         double temperature_1, double temperature_2);
+
+/* Net mass flows (kg/s) into the lines at ports A and B for command u in [-1, 1]:
+ * u > 0 opens supply -> A and B -> exhaust; u < 0 supply -> B and A -> exhaust. */
+void valve_port_flows(const ValveTable *table, double u, double p_supply, double p_exhaust, double p_a, double p_b,
+                      double temperature_supply, double temperature_a, double temperature_b, double *m_flow_a,
+                      double *m_flow_b);
+
+/* Smallest opening s in [0, 1] whose sonic conductance reaches `conductance` (inverse of the table; clipped to the
+ * table's range). The controllers use it to turn a desired conductance into a command. */
+double valve_opening_for_conductance(const ValveTable *table, double conductance);
+
+#endif
