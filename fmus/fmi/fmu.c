@@ -92,8 +92,9 @@ static int check_ranges(ModelInstance *inst) {
             char name[160];
             if (d->dim > 1) snprintf(name, sizeof name, "%s[%d]", d->name, j + 1);
             else snprintf(name, sizeof name, "%s", d->name);
-            snprintf(inst->message, sizeof inst->message, "parameter %s = %.6g %s is outside the allowed range [%.6g, %.6g]",
-                     name, value, d->unit, d->min, d->max);
+            const char *unit = strcmp(d->unit, "1") == 0 ? "" : d->unit;
+            snprintf(inst->message, sizeof inst->message, "parameter %s = %.6g%s%s is outside the allowed range [%.6g, %.6g]%s%s",
+                     name, value, *unit ? " " : "", unit, d->min, d->max, *unit ? " " : "", unit);
             return 1;
         }
     }
