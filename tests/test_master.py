@@ -7,7 +7,6 @@ import os
 import shutil
 import subprocess
 import textwrap
-import time
 import zipfile
 from pathlib import Path
 
