@@ -63,7 +63,8 @@ def linearize(fmu_path, inputs: list[str], outputs: list[str], parameters: dict 
     """Linearize the FMU at its initial state with the given input values.
 
     fmu_path: path of an FMI 2.0 FMU with Model Exchange; inputs/outputs: variable names;
-    parameters: start values set before initialization; input_values: operating-point inputs.
+    parameters: start values set before initialization; input_values: operating-point values of any inputs
+    (those not linearized stay fixed).
     relative_step: finite-difference step relative to each state's nominal value.
     """
     md = read_model_description(fmu_path)
@@ -84,8 +85,12 @@ def linearize(fmu_path, inputs: list[str], outputs: list[str], parameters: dict 
         set_parameters(fmu, md, parameters or {})
         u_vr = [vr[n] for n in inputs]
         y_vr = [vr[n] for n in outputs]
-        u0 = np.array([float((input_values or {}).get(n, _start(md, n))) for n in inputs])
-        fmu.setReal(u_vr, list(u0))
+        input_values = dict(input_values or {})
+        for name in input_values:
+            if name not in vr:
+                raise ValueError(f"{md.modelName} has no variable {name!r}")
+        fmu.setReal([vr[n] for n in input_values], [float(v) for v in input_values.values()])
+        u0 = np.array([float(input_values.get(n, _start(md, n))) for n in inputs])
         try:
             fmu.enterInitializationMode()
             fmu.exitInitializationMode()

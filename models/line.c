@@ -42,12 +42,9 @@ void line_initial_state(const LineParams *p, double p0, double *x) {
 
 void line_state_nominals(const LineParams *p, double p_nominal, double *nominal) {
     const int n = p->segments;
-    const double area = 0.25 * PI * p->diameter * p->diameter;
     const double m0 = p_nominal * cell_volume(p) / (AIR_GAS_CONSTANT * p->temperature);
-    /* flow scale: a 1 bar drop over the line with laminar friction, at least 1e-5 kg/s */
-    const double rho = p_nominal / (AIR_GAS_CONSTANT * p->temperature);
-    double q = 1e5 * area / p->length / line_friction_coefficient(LINE_FRICTION_LAMINAR, 0.0, rho, p->diameter, p->viscosity);
-    if (q < 1e-5) q = 1e-5;
+    /* flow scale: 1e-5 kg/s, below the null leakage of the valves, so that small steady flows are resolved */
+    const double q = 1e-5;
     for (int i = 0; i < n; i++) {
         nominal[i] = m0;
         nominal[n + i] = q;
