@@ -43,8 +43,8 @@ void line_initial_state(const LineParams *p, double p0, double *x) {
 void line_state_nominals(const LineParams *p, double p_nominal, double *nominal) {
     const int n = p->segments;
     const double m0 = p_nominal * cell_volume(p) / (AIR_GAS_CONSTANT * p->temperature);
-    /* flow scale: 1e-5 kg/s, below the null leakage of the valves, so that small steady flows are resolved */
-    const double q = 1e-5;
+    /* flow scale: 1e-3 kg/s, the order of a proportional valve's full flow (LH-05 choked at 6 bar: 4e-3 kg/s) */
+    const double q = 1e-3;
     for (int i = 0; i < n; i++) {
         nominal[i] = m0;
         nominal[n + i] = q;
