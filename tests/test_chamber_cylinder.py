@@ -1,0 +1,99 @@
+"""Chamber thermodynamics (the C function, integrated here) and the cylinder's force balance and stops."""
+import ctypes
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from conftest import BUILD, simulate
+from test_line import SEALED
+
+
+class ChamberParams(ctypes.Structure):  # models/chamber.h
+    _fields_ = [("heat", ctypes.c_int), ("polytropic_exponent", ctypes.c_double),
+                ("heat_conductance", ctypes.c_double), ("wall_temperature", ctypes.c_double)]
+
+
+@pytest.fixture(scope="module")
+def chamber():
+    lib = ctypes.CDLL(str(BUILD / "libpneumatic.so"))
+    f = lib.chamber_derivatives
+    f.restype = None
+    f.argtypes = [ctypes.POINTER(ChamberParams), ctypes.POINTER(ctypes.c_double), ctypes.c_double,
+                  ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.POINTER(ctypes.c_double)]
+
+    def compress(heat, exponent=1.2, conductance=0.0, V0=1e-4, rate=0.6):
+        """Close the chamber and shrink it: V(t) = V0 (1 - rate t). Returns t, p, T, V."""
+        params = ChamberParams(heat, exponent, conductance, 293.15)
+        x, dx = (ctypes.c_double * 2)(), (ctypes.c_double * 2)()
+
+        def rhs(t, y):
+            x[0], x[1] = y
+            f(ctypes.byref(params), x, 0.0, 293.15, V0 * (1 - rate * t), -V0 * rate, dx)
+            return [dx[0], dx[1]]
+
+        sol = solve_ivp(rhs, (0, 1), [1e5, 293.15], rtol=1e-11, atol=[1e-6, 1e-9], t_eval=np.linspace(0, 1, 11))
+        return sol.t, sol.y[0], sol.y[1], V0 * (1 - rate * sol.t)
+
+    return compress
+
+
+def test_isothermal_compression_keeps_pv(chamber):
+    t, p, T, V = chamber(0)
+    assert p[-1] / p[0] == pytest.approx(1 / 0.4, rel=1e-6)  # actually compressed 2.5x
+    assert np.max(np.abs(p * V / (p[0] * V[0]) - 1)) < 1e-8
+
+
+def test_adiabatic_compression_keeps_pv_gamma(chamber):
+    t, p, T, V = chamber(2, conductance=0.0)
+    assert np.max(np.abs(p * V ** 1.4 / (p[0] * V[0] ** 1.4) - 1)) < 1e-8
+    assert np.max(np.abs(T * V ** 0.4 / (T[0] * V[0] ** 0.4) - 1)) < 1e-8  # ideal gas, closed: T V^(gamma-1)
+
+
+def test_polytropic_compression_keeps_pv_n(chamber):
+    t, p, T, V = chamber(1, exponent=1.2)
+    assert np.max(np.abs(p * V ** 1.2 / (p[0] * V[0] ** 1.2) - 1)) < 1e-8
+
+
+def test_wall_exchange_cools_toward_the_wall(chamber):
+    _, _, T_adiabatic, _ = chamber(2, conductance=0.0)
+    _, _, T_cooled, _ = chamber(2, conductance=0.5)
+    assert 293.15 < T_cooled[-1] < T_adiabatic[-1]
+
+
+def test_static_balance_against_the_spring():
+    """Sealed valve, unequal pressures: the piston settles where the spring carries
+    F_load = p_a A_a - p_b A_b - p_atm A_rod."""
+    bore, rod, p_atm = 0.024, 0.00635, 101325.0
+    A_a = math.pi * bore ** 2 / 4
+    A_rod = math.pi * rod ** 2 / 4
+    df = simulate("actuator", 3.0, 1e-3, {**SEALED, "p_initial_a": 2.0e5, "p_initial_b": 1.5e5, "env_damping": 100.0},
+                  {"u": 0.0}, ["p_chamber_a", "p_chamber_b", "F_load", "v_piston"])
+    end = df.iloc[-1]
+    assert abs(end.v_piston) < 1e-5
+    balance = end.p_chamber_a * A_a - end.p_chamber_b * (A_a - A_rod) - p_atm * A_rod
+    assert end.F_load == pytest.approx(balance, rel=1e-3)
+    assert end.F_load > 5.0
+
+
+def test_end_stops_keep_the_piston_inside_the_stroke():
+    df = simulate("actuator", 1.5, 1e-3, {"line_length": 2.0, "env_stiffness": 0.0}, {"u": 1.0}, ["x_piston"])
+    assert df.x_piston.iloc[-1] == pytest.approx(0.16, abs=1e-3)
+    assert df.x_piston.max() < 0.16 + 2e-3  # impact at ~1.7 m/s into a 1e6 N/m stop: ~1.3 mm
+    df = simulate("actuator", 1.5, 1e-3, {"line_length": 2.0, "env_stiffness": 0.0}, {"u": -1.0}, ["x_piston"])
+    assert df.x_piston.min() > -1e-3 and df.x_piston.iloc[-1] == pytest.approx(0.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("force, moves", [(0.25, False), (0.6, True)])
+def test_lugre_sticks_below_breakaway(force, moves):
+    """LuGre: a steady force below the 0.3 N breakaway gives only bristle deflection; above it the piston slides."""
+    A_a = math.pi * 0.024 ** 2 / 4
+    A_b = A_a - math.pi * 0.00635 ** 2 / 4
+    p_b = 1e5
+    p_a = (force + p_b * A_b + 101325.0 * (A_a - A_b)) / A_a
+    df = simulate("cylinder", 0.5, 1e-3, {"cylinder_friction_model": 2, "env_stiffness": 0.0, "cylinder_viscous": 0.0},
+                  {"port_a.p": p_a, "port_b.p": p_b}, ["flange.s"])
+    travel = df["flange.s"].iloc[-1] - 0.08
+    assert (travel > 1e-3) == moves
+    assert travel < 1e-4 or moves
