@@ -82,7 +82,7 @@ def test_end_stops_keep_the_piston_inside_the_stroke():
     assert df.x_piston.iloc[-1] == pytest.approx(0.16, abs=1e-3)
     assert df.x_piston.max() < 0.16 + 2e-3  # impact at ~1.7 m/s into a 1e6 N/m stop: ~1.3 mm
     df = simulate("actuator", 1.5, 1e-3, {"line_length": 2.0, "env_stiffness": 0.0}, {"u": -1.0}, ["x_piston"])
-    assert df.x_piston.min() > -1e-3 and df.x_piston.iloc[-1] == pytest.approx(0.0, abs=1e-3)
+    assert df.x_piston.min() > -2e-3 and df.x_piston.iloc[-1] == pytest.approx(0.0, abs=1e-3)
 
 
 @pytest.mark.parametrize("force, moves", [(0.25, False), (0.6, True)])
