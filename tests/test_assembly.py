@@ -1,0 +1,75 @@
+"""The assembled actuator against its components co-simulated, and Co-Simulation against Model Exchange."""
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+
+from conftest import fmu
+from cosim.blocks import Sine
+from cosim.fmu_block import FMUBlock
+from cosim.master import Master
+
+PLANT = {"line_length": 5.0, "line_segments": 10}
+COMPARED = {"p_valve_a": "line_a.port_a.p", "p_valve_b": "line_b.port_a.p", "p_chamber_a": "chamber_a.port.p",
+            "p_chamber_b": "chamber_b.port.p", "x_piston": "cylinder.flange.s", "F_load": "cylinder.F_load",
+            "mdot_valve_a": "valve.port_a.m_flow", "mdot_chamber_b": "line_b.port_b.m_flow"}
+
+
+def component_block(name, model, step, extra=None):
+    """An FMUBlock of one component with the plant parameters it declares."""
+    declared = {v.name for v in read_model_description(fmu(model)).modelVariables}
+    parameters = {k: v for k, v in {**PLANT, **(extra or {})}.items() if k in declared}
+    return FMUBlock(name, fmu(model), parameters=parameters, step_size=step)
+
+
+def test_components_cosimulated_agree_with_the_assembled_fmu():
+    stop, fine = 0.3, 2e-5
+    m = Master()
+    m.add(Sine(amplitude=0.6, frequency_hz=4.0), "u")
+    m.add(component_block("valve", "valve", fine), "valve")
+    for side in "ab":
+        m.add(component_block(f"line_{side}", "line", fine), f"line_{side}")
+        m.add(component_block(f"chamber_{side}", "chamber", fine), f"chamber_{side}")
+    m.add(component_block("cylinder", "cylinder", fine), "cylinder")
+    m.connect("u.y", "valve.u")
+    for side in "ab":
+        m.connect(f"valve.port_{side}.m_flow", f"line_{side}.port_a.m_flow")
+        m.connect(f"line_{side}.port_a.p", f"valve.port_{side}.p")
+        m.connect(f"line_{side}.port_b.m_flow", f"chamber_{side}.port.m_flow")
+        m.connect(f"chamber_{side}.port.p", f"line_{side}.port_b.p")
+        m.connect(f"chamber_{side}.port.p", f"cylinder.port_{side}.p")
+        m.connect(f"cylinder.chamber_{side}.V", f"chamber_{side}.V")
+        m.connect(f"cylinder.chamber_{side}.der_V", f"chamber_{side}.der_V")
+    parts = m.run(stop, fine, progress=False)
+    m.terminate()
+
+    a = Master()
+    a.add(Sine(amplitude=0.6, frequency_hz=4.0), "u")
+    a.add(FMUBlock("actuator", fmu("actuator"), parameters=PLANT, step_size=fine), "actuator")
+    a.connect("u.y", "actuator.u")
+    whole = a.run(stop, fine, progress=False)
+    a.terminate()
+
+    for ours, theirs in COMPARED.items():
+        x, y = whole[f"actuator.{ours}"].values, parts[theirs].values
+        span = np.ptp(x)
+        assert span > 0
+        # one communication step of lag per FMU in the chain (valve -> line -> chamber): a few 1e-5 s
+        assert np.max(np.abs(x - y)) < 0.01 * span, ours
+
+
+@pytest.mark.parametrize("cs_tolerance, bound", [(1e-8, 1e-4), (1e-6, 1e-2)])
+def test_co_simulation_and_model_exchange_agree(cs_tolerance, bound):
+    """CVode on the ME interface at rtol 1e-9 is the reference. The embedded solver meets 1e-4 of the signal
+    span at tolerance 1e-8 and 1 % at its default 1e-6 (measured 0.75 %, on the lightly damped B side)."""
+    names = ["p_valve_a", "p_chamber_a", "p_chamber_b", "x_piston", "F_load"]
+    kwargs = dict(stop_time=0.5, output_interval=1e-3, output=names)
+    start = {"u": 0.4, "line_segments": 10}
+    me = simulate_fmu(fmu("actuator"), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-9,
+                      start_values=start, **kwargs)
+    cs = simulate_fmu(fmu("actuator"), fmi_type="CoSimulation", start_values={**start, "solver_tolerance": cs_tolerance},
+                      **kwargs)
+    assert np.allclose(me["time"], cs["time"])
+    for name in names:
+        span = np.ptp(cs[name])
+        assert span > 0
+        assert np.max(np.abs(me[name] - cs[name])) < bound * span, name
