@@ -69,20 +69,21 @@ int solver_advance(ModelInstance *inst, double t_end) {
             last = 1;
         }
         size_t i;
+        /* a stage at a non-physical trial state (e.g. a negative pressure) rejects the step, like a large error */
         for (i = 0; i < n; i++) y[i] = x[i] + h * a21 * k[0][i];
-        if (evaluate(inst, t + c2 * h, y, k[1])) goto fail;
+        if (evaluate(inst, t + c2 * h, y, k[1])) goto reject;
         for (i = 0; i < n; i++) y[i] = x[i] + h * (a31 * k[0][i] + a32 * k[1][i]);
-        if (evaluate(inst, t + c3 * h, y, k[2])) goto fail;
+        if (evaluate(inst, t + c3 * h, y, k[2])) goto reject;
         for (i = 0; i < n; i++) y[i] = x[i] + h * (a41 * k[0][i] + a42 * k[1][i] + a43 * k[2][i]);
-        if (evaluate(inst, t + c4 * h, y, k[3])) goto fail;
+        if (evaluate(inst, t + c4 * h, y, k[3])) goto reject;
         for (i = 0; i < n; i++) y[i] = x[i] + h * (a51 * k[0][i] + a52 * k[1][i] + a53 * k[2][i] + a54 * k[3][i]);
-        if (evaluate(inst, t + c5 * h, y, k[4])) goto fail;
+        if (evaluate(inst, t + c5 * h, y, k[4])) goto reject;
         for (i = 0; i < n; i++)
             y[i] = x[i] + h * (a61 * k[0][i] + a62 * k[1][i] + a63 * k[2][i] + a64 * k[3][i] + a65 * k[4][i]);
-        if (evaluate(inst, t + h, y, k[5])) goto fail;
+        if (evaluate(inst, t + h, y, k[5])) goto reject;
         for (i = 0; i < n; i++)
             y[i] = x[i] + h * (b1 * k[0][i] + b3 * k[2][i] + b4 * k[3][i] + b5 * k[4][i] + b6 * k[5][i]);
-        if (evaluate(inst, t + h, y, k[6])) goto fail;
+        if (evaluate(inst, t + h, y, k[6])) goto reject;
 
         double norm = 0.0;
         for (i = 0; i < n; i++) {
@@ -104,14 +105,23 @@ int solver_advance(ModelInstance *inst, double t_end) {
             s->error_ratio_previous = fmax(norm, 1e-4);
             if (!last || h > s->h) s->h = h * factor;
             else s->h = fmax(s->h, h * factor);
-        } else {
-            s->rejected++;
-            s->h = h * fmax(0.2, 0.9 * pow(norm, -0.2));
-            if (s->h < h_min) {
-                snprintf(inst->message, sizeof inst->message,
-                         "solver step size fell below %.3g s at t = %.9g s: the state is diverging", h_min, t);
-                goto fail;
-            }
+            continue;
+        }
+        s->h = h * fmax(0.2, 0.9 * pow(norm, -0.2));
+        snprintf(inst->message, sizeof inst->message, "error estimate %.3g times the tolerance", norm);
+        goto shrunk;
+    reject:
+        s->h = 0.25 * h;
+    shrunk:
+        s->rejected++;
+        if (s->h < h_min) {
+            char reason[MODEL_MESSAGE_SIZE / 2];
+            memcpy(reason, inst->message, sizeof reason - 1);
+            reason[sizeof reason - 1] = 0;
+            snprintf(inst->message, sizeof inst->message,
+                     "solver step size fell below %.3g s at t = %.9g s: the state is diverging (last: %s)", h_min, t,
+                     reason);
+            goto fail;
         }
     }
     inst->time = t_end;

@@ -1,0 +1,92 @@
+"""Packaging: every FMU validates, is standalone, declares its units, rejects bad input with a message, and runs
+in the C test host (a non-Python importer)."""
+import subprocess
+import zipfile
+
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from conftest import BUILD, fmu
+
+FMUS = ["actuator", "valve", "line", "chamber", "cylinder"]
+CONTRACT = {"u": ("input", ""), "p_valve_a": ("output", "Pa"), "p_valve_b": ("output", "Pa"),
+            "p_chamber_a": ("output", "Pa"), "p_chamber_b": ("output", "Pa"), "x_piston": ("output", "m"),
+            "v_piston": ("output", "m/s"), "F_load": ("output", "N"), "mdot_valve_a": ("output", "kg/s"),
+            "mdot_valve_b": ("output", "kg/s"), "mdot_chamber_a": ("output", "kg/s"),
+            "mdot_chamber_b": ("output", "kg/s"), "line_length": ("parameter", "m"),
+            "line_diameter": ("parameter", "m"), "line_segments": ("parameter", ""), "p_supply": ("parameter", "Pa"),
+            "p_atm": ("parameter", "Pa"), "T_air": ("parameter", "K"), "env_stiffness": ("parameter", "N/m"),
+            "env_mass": ("parameter", "kg")}
+HOST = BUILD / "fmu_host"
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_fmu_validates_and_is_standalone(name):
+    assert validate_fmu(str(fmu(name))) == []
+    md = read_model_description(fmu(name))
+    assert md.coSimulation is not None and md.modelExchange is not None
+    with zipfile.ZipFile(fmu(name)) as z:
+        assert f"binaries/linux64/{name}.so" in z.namelist()
+    needed = subprocess.run(["readelf", "-d", str(BUILD / name / "binaries" / "linux64" / f"{name}.so")],
+                            capture_output=True, text=True, check=True).stdout
+    libraries = {line.split("[")[1].split("]")[0] for line in needed.splitlines() if "(NEEDED)" in line}
+    assert libraries <= {"libc.so.6", "libm.so.6"}, libraries
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_every_real_variable_has_a_unit_or_is_dimensionless(name):
+    md = read_model_description(fmu(name))
+    dimensionless = {"u", "spool_position", "solver_tolerance", "valve_laminar_ratio"}
+    for v in md.modelVariables:
+        if v.type != "Real" or v.name.startswith(("x[", "der(")) or v.name in dimensionless:
+            continue
+        if v.name.startswith(("valve_opening", "valve_critical_ratio", "chamber_polytropic")):
+            continue
+        assert v.unit, f"{name}: {v.name} has no unit"
+        assert v.description, f"{name}: {v.name} has no description"
+
+
+def test_actuator_interface_is_the_contract():
+    md = read_model_description(fmu("actuator"))
+    variables = {v.name: v for v in md.modelVariables}
+    for name, (causality, unit) in CONTRACT.items():
+        assert name in variables, name
+        assert variables[name].causality == causality, name
+        assert (variables[name].unit or "") == unit, name
+
+
+def host(*args):
+    return subprocess.run([str(HOST), str(BUILD / "actuator"), *args], capture_output=True, text=True, timeout=60)
+
+
+def test_c_host_runs_the_actuator_for_one_second():
+    r = host("--input", "u=0.5", "--stop", "1", "--print", "p_chamber_a", "--print", "x_piston",
+             "--expect", "p_chamber_a>=2.5e5", "--expect", "x_piston>=0.1")
+    assert r.returncode == 0, r.stderr
+    assert "p_chamber_a = " in r.stdout
+
+
+@pytest.mark.parametrize("setting, needle", [
+    ("line_length=-1", "line_length = -1 m is outside the allowed range [0.01, 100] m"),
+    ("line_segments=0", "line_segments = 0 is outside the allowed range [1, 64]"),
+    ("line_segments=65", "line_segments = 65 is outside"),
+    ("line_diameter=0", "line_diameter = 0 m is outside"),
+    ("p_supply=9e4", "p_supply = 90000 Pa is outside"),
+    ("p_supply=1e9", "p_supply = 1e+09 Pa is outside"),
+    ("cylinder_rod_diameter=0.03", "cylinder_rod_diameter = 0.03 m must be in [0, cylinder_bore = 0.024 m)"),
+    ("x_initial=0.5", "x_initial = 0.5 m must be in [0, cylinder_stroke = 0.16 m]"),
+])
+def test_bad_parameters_are_rejected_at_initialization(setting, needle):
+    r = host("--set", setting, "--expect-init-error")
+    assert r.returncode == 0, r.stderr
+    assert needle in r.stderr
+
+
+def test_a_diverging_state_is_an_error_not_nan():
+    # an absurd valve (1e-6 m3/(s Pa), 1000x the LH-05) on a tiny line: the solver cannot follow; the FMU says so
+    r = host("--set", "valve_preset=0", "--set", "valve_conductance[7]=1e-6", "--set", "line_length=0.05",
+             "--set", "line_segments=64", "--input", "u=1", "--stop", "0.2", "--print", "p_chamber_a")
+    assert r.returncode == 1
+    assert "doStep failed" in r.stderr and ("solver" in r.stderr or "not physical" in r.stderr)
+    assert "nan" not in r.stdout.lower()
