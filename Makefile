@@ -55,5 +55,8 @@ test: setup fmus
 bench: setup fmus
 	$(PY) -m cosim bench
 
+demo: setup fmus
+	$(PY) -m cosim demo --out out
+
 clean:
 	rm -rf $(BUILD) out
