@@ -54,7 +54,7 @@ void line_state_nominals(const LineParams *p, double p_nominal, double *nominal)
 /* Reynolds number Re = rho v D / mu = 4 |q| / (pi D mu), independent of density.
  * Darcy factors: laminar 64/Re (Hagen-Poiseuille), turbulent 0.3164 Re^-1/4 (Blasius). The friction force per
  * face, lambda (l/D) rho v^2/2 A, gives dq/dt = -f q with f = lambda |v| / (2 D) = (nu / (2 D^2)) lambda Re. */
-double line_friction_coefficient(int friction, double q, double rho, double D, double mu) {
+static inline double friction_coefficient(int friction, double q, double rho, double D, double mu) {
     const double nu_term = mu / (rho * D * D); /* nu / D^2, 1/s */
     const double Re = 4.0 * fabs(q) / (PI * D * mu);
     switch (friction) {
@@ -73,6 +73,10 @@ double line_friction_coefficient(int friction, double q, double rho, double D, d
     }
 }
 
+double line_friction_coefficient(int friction, double q, double rho, double D, double mu) {
+    return friction_coefficient(friction, q, rho, D, mu);
+}
+
 void line_derivatives(const LineParams *p, const double *x, double m_flow_a, double p_b, double *dx, double *p_a,
                       double *m_flow_b) {
     const int n = p->segments;
@@ -82,23 +86,24 @@ void line_derivatives(const LineParams *p, const double *x, double m_flow_a, dou
     const double area = volume * n / p->length;
     const double dxl = p->length / n;
     const double RT = AIR_GAS_CONSTANT * p->temperature;
+    const double gain = area * RT / dxl; /* dq/dt per unit density difference across a full face */
+    const double inv_volume = 1.0 / volume;
 
     /* mass balance per cell */
     dm[0] = m_flow_a - q[0];
     for (int i = 1; i < n; i++) dm[i] = q[i - 1] - q[i];
 
     /* momentum per face: dq/dt = A (p_up - p_down) / l - f q (convective momentum flux neglected) */
-    double rho_up = m[0] / volume;
+    double rho_up = m[0] * inv_volume;
     for (int j = 0; j < n; j++) {
         const int last = (j == n - 1);
-        const double rho_down = last ? p_b / RT : m[j + 1] / volume;
-        const double l = last ? 0.5 * dxl : dxl;
-        const double rho = 0.5 * (rho_up + rho_down);
-        const double f = line_friction_coefficient(p->friction, q[j], rho, p->diameter, p->viscosity);
-        dq[j] = area * (rho_up - rho_down) * RT / l - f * q[j];
+        const double rho_down = last ? p_b / RT : m[j + 1] * inv_volume;
+        const double f = friction_coefficient(p->friction, q[j], 0.5 * (rho_up + rho_down), p->diameter,
+                                                   p->viscosity);
+        dq[j] = (last ? 2.0 : 1.0) * gain * (rho_up - rho_down) - f * q[j]; /* the last face is dx/2 long */
         rho_up = rho_down;
     }
-    *p_a = m[0] / volume * RT;
+    *p_a = m[0] * inv_volume * RT;
     *m_flow_b = q[n - 1];
 }
 

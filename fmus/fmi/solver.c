@@ -26,16 +26,10 @@ void solver_reset(Solver *s) {
     s->have_derivative = 0;
 }
 
+/* Non-finite derivatives need no check here: they make the error estimate NaN, which rejects the step. */
 static int evaluate(ModelInstance *inst, double t, const double *x, double *dx) {
     inst->solver.evaluations++;
-    if (model_derivatives(inst, t, x, dx)) return 1;
-    for (size_t i = 0; i < inst->nx; i++) {
-        if (!isfinite(dx[i])) {
-            snprintf(inst->message, sizeof inst->message, "derivative of state %zu is not finite at t = %.9g s", i + 1, t);
-            return 1;
-        }
-    }
-    return 0;
+    return model_derivatives(inst, t, x, dx);
 }
 
 int solver_advance(ModelInstance *inst, double t_end) {
@@ -51,6 +45,12 @@ int solver_advance(ModelInstance *inst, double t_end) {
 
     if (!s->have_derivative) {
         if (evaluate(inst, t, x, k[0])) goto fail;
+        for (size_t i = 0; i < n; i++) {
+            if (!isfinite(k[0][i])) {
+                snprintf(inst->message, sizeof inst->message, "derivative of state %zu is not finite at t = %.9g s", i + 1, t);
+                goto fail;
+            }
+        }
         s->have_derivative = 1;
     }
     if (s->h <= 0.0) s->h = fmin(span, 1e-5);
@@ -108,7 +108,8 @@ int solver_advance(ModelInstance *inst, double t_end) {
             continue;
         }
         s->h = h * fmax(0.2, 0.9 * pow(norm, -0.2));
-        snprintf(inst->message, sizeof inst->message, "error estimate %.3g times the tolerance", norm);
+        if (isnan(norm)) snprintf(inst->message, sizeof inst->message, "derivatives not finite at t = %.9g s", t + h);
+        else snprintf(inst->message, sizeof inst->message, "error estimate %.3g times the tolerance", norm);
         goto shrunk;
     reject:
         s->h = 0.25 * h;
