@@ -57,13 +57,14 @@ def test_components_cosimulated_agree_with_the_assembled_fmu():
         assert np.max(np.abs(x - y)) < 0.01 * span, ours
 
 
-@pytest.mark.parametrize("cs_tolerance, bound", [(1e-8, 1e-4), (1e-6, 1e-2)])
-def test_co_simulation_and_model_exchange_agree(cs_tolerance, bound):
+@pytest.mark.parametrize("cs_tolerance, bound, length", [(1e-8, 1e-4, 5.0), (1e-6, 1e-2, 2.0), (1e-6, 1e-2, 5.0),
+                                                       (1e-6, 1e-2, 10.0)])
+def test_co_simulation_and_model_exchange_agree(cs_tolerance, bound, length):
     """CVode on the ME interface at rtol 1e-9 is the reference. The embedded solver meets 1e-4 of the signal
     span at tolerance 1e-8 and 1 % at its default 1e-6 (measured 0.75 %, on the lightly damped B side)."""
     names = ["p_valve_a", "p_chamber_a", "p_chamber_b", "x_piston", "F_load"]
     kwargs = dict(stop_time=0.5, output_interval=1e-3, output=names)
-    start = {"u": 0.4, "line_segments": 10}
+    start = {"u": 0.4, "line_segments": 10, "line_length": length}
     me = simulate_fmu(fmu("actuator"), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-9,
                       start_values=start, **kwargs)
     cs = simulate_fmu(fmu("actuator"), fmi_type="CoSimulation", start_values={**start, "solver_tolerance": cs_tolerance},

@@ -24,15 +24,20 @@ def test_closed_lines_and_chambers_conserve_mass():
     assert drift < 1e-9
 
 
-@pytest.mark.parametrize("friction, flow", [(2, 1e-4), (0, 4e-4)])
+DARCY = {0: lambda Re: 64 / Re if Re < 2300 else 0.3164 * Re ** -0.25,  # Hagen-Poiseuille / Blasius, outside the blend
+         1: lambda Re: 64 / Re + 0.316 * Re ** -0.25,                     # Turkseven & Ueda eq. (43): both terms
+         2: lambda Re: 64 / Re}
+
+
+@pytest.mark.parametrize("friction, flow", [(2, 1e-4), (0, 4e-4), (0, 1e-4), (1, 3e-4)])
 def test_steady_pressure_drop(friction, flow):
-    """Isothermal compressible pipe flow: p1^2 - p2^2 = lambda q^2 R T L / (D A^2) (Darcy-Weisbach), with
-    lambda = 64/Re (Hagen-Poiseuille) or 0.3164 Re^-1/4 (Blasius). The first cell sits dx/2 into the line."""
+    """Isothermal compressible pipe flow: p1^2 - p2^2 = lambda q^2 R T L / (D A^2) (Darcy-Weisbach).
+    The first cell sits dx/2 into the line."""
     L, D, N, p2 = 2.0, 0.004, 10, 1e5
     A = math.pi * D * D / 4
     Re = 4 * flow / (math.pi * D * MU)
-    lam = 64 / Re if Re < 2300 else 0.3164 * Re ** -0.25
-    assert (Re < 2300) == (friction == 2) and (Re > 4000 or friction == 2)
+    assert not 2300 < Re < 4000
+    lam = DARCY[friction](Re)
     p1 = math.sqrt(p2 ** 2 + lam * flow ** 2 * R * T * (L - L / N / 2) / (D * A * A))
     df = simulate("line", 3.0, 1e-3, {"line_length": L, "line_segments": N, "line_friction": friction,
                                       "p_initial": p2, "solver_tolerance": 1e-9}, {"port_a.m_flow": flow, "port_b.p": p2},
