@@ -224,6 +224,9 @@ FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     inst->time = 0.0;
     inst->nx = 0;
     inst->outputs_valid = 0;
+    inst->tolerance = 1e-6;
+    inst->tolerance_defined = 0;
+    memset(&inst->solver, 0, sizeof inst->solver);
     return fmi2OK;
 }
 
