@@ -1,0 +1,289 @@
+"""Valve calibration table and ISO 6358 flow function for the controllers.
+
+The table is read from the same CSV file the FMUs are compiled from (``models/valves/*.csv``), never copied into
+Python source.  Columns: edge opening ``s`` (``|u|`` on the edges opened by the command), sonic conductance in
+dm3/(s bar) and critical pressure ratio ``b``; row 1 is the null leakage (every edge, opened or not, has at least
+that conductance), rows 1-2 span the centre dead band.
+
+The flow per unit conductance ``psi`` is not written again in Python: it calls ``iso6358_mass_flow`` of the C
+physics library ``fmus/build/libpneumatic.so`` with ``C = 1``.  That function is linear in ``C`` (the conductance
+only scales the ISO 6358 formula), so ``C * psi(...)`` is exactly the flow the plant's valve computes.
+
+Units are SI throughout: conductance m3/(s Pa), pressures Pa absolute, temperatures K, flows kg/s.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "REPO_ROOT",
+    "VALVE_DIR",
+    "DEFAULT_TABLE_PATH",
+    "LIBRARY_PATH",
+    "DM3_PER_S_BAR",
+    "ValveTable",
+    "default_table",
+    "command_for_conductance",
+    "psi",
+    "library",
+]
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+VALVE_DIR = REPO_ROOT / "models" / "valves"
+DEFAULT_TABLE_PATH = VALVE_DIR / "enfield_lh05.csv"
+LIBRARY_PATH = REPO_ROOT / "fmus" / "build" / "libpneumatic.so"
+
+DM3_PER_S_BAR = 1e-8
+"""1 dm3/(s bar) = 1e-3 m3 / (s 1e5 Pa) = 1e-8 m3/(s Pa)."""
+
+DEFAULT_LAMINAR_RATIO = 0.995
+"""Pressure ratio above which the plant's valve flow is linear in the drop (FMU parameter valve_laminar_ratio)."""
+
+
+# ---------------------------------------------------------------------------
+# the C physics library
+# ---------------------------------------------------------------------------
+
+_LIB: ctypes.CDLL | None = None
+
+
+def library() -> ctypes.CDLL:
+    """The C physics library (loaded once), with the prototypes the controllers use.
+
+    Raises FileNotFoundError telling to run ``make fmus`` when it has not been built.
+    """
+    global _LIB
+    if _LIB is None:
+        if not LIBRARY_PATH.is_file():
+            raise FileNotFoundError(
+                f"{LIBRARY_PATH} not found: the controllers call the C valve and line equations from it. "
+                f"Build it with `make fmus` in {REPO_ROOT}"
+            )
+        lib = ctypes.CDLL(str(LIBRARY_PATH))
+        d = ctypes.c_double
+        lib.iso6358_mass_flow.restype = d
+        lib.iso6358_mass_flow.argtypes = [d, d, d, d, d, d, d]
+        lib.line_friction_coefficient.restype = d
+        lib.line_friction_coefficient.argtypes = [ctypes.c_int, d, d, d, d]
+        _LIB = lib
+    return _LIB
+
+
+def psi(p_up: float, p_down: float, T: float, critical_ratio: float,
+        laminar_ratio: float = DEFAULT_LAMINAR_RATIO) -> float:
+    """ISO 6358 mass flow per unit sonic conductance: kg/s per m3/(s Pa), i.e. kg Pa/m3.
+
+    ``psi = q / C`` for flow from ``p_up`` to ``p_down`` (Pa abs) at upstream stagnation temperature ``T`` (K):
+    choked ``rho0 p_up sqrt(T0/T)`` for ``p_down/p_up <= b``, the elliptic subsonic branch above, the linear
+    branch for ``p_down/p_up > laminar_ratio`` (ERRATA.md form; the paper's eq. 40 has its cases swapped).
+    Negative when ``p_down > p_up`` (reverse flow).  Computed by the C function ``iso6358_mass_flow`` with C = 1.
+    """
+    return library().iso6358_mass_flow(1.0, float(critical_ratio), float(laminar_ratio), float(p_up),
+                                       float(p_down), float(T), float(T))
+
+
+def paper_friction(mdot: float, rho: float, diameter: float, viscosity: float) -> float:
+    """Turkseven & Ueda eq. (16)/(43) line friction coefficient f (1/s) in ``dmdot/dt = ... - f mdot``.
+
+    ``f = (mu / (rho D^2)) (32 + 0.158 Re^(3/4))`` with ``Re = 4 |mdot| / (pi D mu)``; computed by the C function
+    ``line_friction_coefficient`` with the paper's friction model (LINE_FRICTION_PAPER = 1).
+    """
+    return library().line_friction_coefficient(1, float(mdot), float(rho), float(diameter), float(viscosity))
+
+
+# ---------------------------------------------------------------------------
+# the calibration table
+# ---------------------------------------------------------------------------
+
+
+class ValveTable:
+    """One metering edge's calibration, read from a CSV file (``#`` lines are comments, then a header row).
+
+    Attributes:
+        path: the CSV file.
+        opening: edge opening s, strictly increasing from 0 to 1.
+        conductance: sonic conductance C(s), m3/(s Pa), non-decreasing; ``conductance[0]`` is the null leakage.
+        critical_ratio: critical pressure ratio b(s).
+    """
+
+    def __init__(self, path: str | Path = DEFAULT_TABLE_PATH):
+        self.path = Path(path)
+        rows = []
+        header_seen = False
+        with open(self.path) as f:
+            for line_no, line in enumerate(f, 1):
+                text = line.strip()
+                if not text or text.startswith("#"):
+                    continue
+                if not header_seen:
+                    header_seen = True
+                    continue
+                fields = text.split(",")
+                if len(fields) < 3:
+                    raise ValueError(f"{self.path}:{line_no}: expected 3 columns (opening, sonic_conductance, "
+                                     f"critical_ratio), got {text!r}")
+                rows.append([float(x) for x in fields[:3]])
+        if len(rows) < 2:
+            raise ValueError(f"{self.path}: a valve table needs at least 2 rows, got {len(rows)}")
+        a = np.array(rows, dtype=float)
+        self.opening = a[:, 0].copy()
+        self.conductance = a[:, 1] * DM3_PER_S_BAR
+        self.critical_ratio = a[:, 2].copy()
+        s, c, b = self.opening, self.conductance, self.critical_ratio
+        if s[0] != 0.0 or s[-1] != 1.0 or np.any(np.diff(s) <= 0):
+            raise ValueError(f"{self.path}: openings must increase strictly from 0 to 1, got {s.tolist()}")
+        if np.any(c < 0) or np.any(np.diff(c) < 0) or c[-1] <= 0:
+            raise ValueError(f"{self.path}: conductances must be >= 0, non-decreasing and > 0 at full opening")
+        if np.any(b <= 0) or np.any(b >= 1):
+            raise ValueError(f"{self.path}: critical ratios must be in (0, 1), got {b.tolist()}")
+
+    # -- forward --------------------------------------------------------------
+    @property
+    def leakage(self) -> float:
+        """Null leakage conductance of one edge, m3/(s Pa) (row 1)."""
+        return float(self.conductance[0])
+
+    @property
+    def max_conductance(self) -> float:
+        return float(self.conductance[-1])
+
+    def edge(self, s: float) -> tuple[float, float]:
+        """(C, b) of an edge at opening ``s`` by linear interpolation, as the plant's ``valve_edge``.
+
+        ``s <= 0`` (a closed edge) gives the leak row; ``s > 1`` is held at full opening."""
+        if s <= 0.0:
+            return float(self.conductance[0]), float(self.critical_ratio[0])
+        s = min(float(s), 1.0)
+        return (float(np.interp(s, self.opening, self.conductance)),
+                float(np.interp(s, self.opening, self.critical_ratio)))
+
+    def conductance_at(self, s):
+        """Vectorized C(s) for openings ``s`` (array-like); s <= 0 gives the leakage."""
+        s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+        return np.interp(s, self.opening, self.conductance)
+
+    # -- inverse --------------------------------------------------------------
+    def opening_for_conductance(self, C: float) -> float:
+        """Smallest opening s in [0, 1] whose conductance reaches ``C`` (m3/(s Pa), >= 0).
+
+        C(s) is monotone and piecewise linear but flat over the dead band, so the inverse takes the first segment
+        that reaches ``C``: conductances at or below the leak give 0 (the dead band is skipped, never entered),
+        conductances above full opening give 1.
+        """
+        c, s = self.conductance, self.opening
+        if not C > c[0]:  # also NaN -> 0
+            return 0.0
+        if C >= c[-1]:
+            return 1.0
+        i = int(np.searchsorted(c, C, side="left"))  # first i with c[i] >= C; c[i-1] < C, so c[i] > c[i-1]
+        return float(s[i - 1] + (C - c[i - 1]) / (c[i] - c[i - 1]) * (s[i] - s[i - 1]))
+
+    def command_for_conductance(self, C_desired: float) -> float:
+        """Signed valve command in [-1, 1] for a signed desired conductance (m3/(s Pa)).
+
+        The sign is the flow direction: > 0 opens supply -> A and B -> exhaust (the plant's ``u > 0``)."""
+        if C_desired >= 0.0:
+            return self.opening_for_conductance(C_desired)
+        return -self.opening_for_conductance(-C_desired)
+
+    # -- the four edges, as the plant's valve ---------------------------------
+    def port_flows(self, u: float, p_a: float, p_b: float, p_supply: float, p_exhaust: float, T: float,
+                   laminar_ratio: float = DEFAULT_LAMINAR_RATIO) -> tuple[float, float]:
+        """Net mass flows (kg/s) into ports A and B for command ``u`` with port pressures ``p_a``, ``p_b``.
+
+        Same edge logic as the plant (models/valve.c ``valve_port_flows``): ``u > 0`` opens P->A and B->T to
+        ``|u|``, the other two edges leak; isothermal, every temperature ``T``."""
+        u = max(-1.0, min(1.0, float(u)))
+        C_open, b_open = self.edge(abs(u))
+        C_closed, b_closed = self.edge(-1.0)
+        if u > 0:
+            C_pa, b_pa, C_pb, b_pb = C_open, b_open, C_closed, b_closed
+        else:
+            C_pa, b_pa, C_pb, b_pb = C_closed, b_closed, C_open, b_open
+        # B->T opens with P->A, A->T with P->B
+        m_a = C_pa * psi(p_supply, p_a, T, b_pa, laminar_ratio) - C_pb * psi(p_a, p_exhaust, T, b_pb, laminar_ratio)
+        m_b = C_pb * psi(p_supply, p_b, T, b_pb, laminar_ratio) - C_pa * psi(p_b, p_exhaust, T, b_pa, laminar_ratio)
+        return m_a, m_b
+
+
+    # -- inversion for a desired force rate ----------------------------------
+    def command_for_rate(self, rate: float, w_a: float, w_b: float, p_a: float, p_b: float, p_supply: float,
+                         p_exhaust: float, T: float, u_prev: float = 0.0, leak: bool = True,
+                         laminar_ratio: float = DEFAULT_LAMINAR_RATIO) -> tuple[float, float, float]:
+        """Signed command whose valve flows give ``w_a mdot_a - w_b mdot_b = rate``.
+
+        ``w_a = R T A1 / V_a`` and ``w_b = R T A2 / V_b`` weight the port flows into a rate of force (N/s): this
+        is eqs. 5-8 (and 27, second line) solved for the conductance, ``C = (rate - leak_rate) / psi_T``, with
+        ``psi_T = w_a psi_a + w_b psi_b`` for the edges a command of that sign opens.  With ``leak`` the two
+        edges the command leaves closed are kept in the model at the table's leak conductance (their flow is
+        ``leak_rate``, known from the same table and pressures; without it, ``leak_rate = 0`` as in the paper's
+        eq. 8).  The conductance then goes through the table inverse (smallest opening that reaches it;
+        at or below the leak: 0).  The sign is the one whose model can deliver ``rate``: the net rate is
+        monotone in the signed opening, so ``rate`` above its value at u = 0 needs u > 0.
+
+        The critical ratio of the opened edges depends on the opening: one pass with b of ``u_prev``, one with
+        b of the opening found.
+
+        Returns (u, C, psi_T): the command, the signed conductance asked for (m3/(s Pa)) and psi_T.
+        """
+        Cl, bl = self.edge(-1.0)
+        r = laminar_ratio
+        # flows per unit conductance of the four edges (leak-row b for the closed ones)
+        leak_pos = leak_neg = 0.0
+        if leak:
+            # u > 0 leaves A->T and P->B closed; u < 0 leaves P->A and B->T closed
+            leak_pos = Cl * (-w_a * psi(p_a, p_exhaust, T, bl, r) - w_b * psi(p_supply, p_b, T, bl, r))
+            leak_neg = Cl * (w_a * psi(p_supply, p_a, T, bl, r) + w_b * psi(p_b, p_exhaust, T, bl, r))
+        b = self.edge(abs(u_prev))[1]
+        u = C = psi_T = 0.0
+        for _ in range(2):
+            pos = w_a * psi(p_supply, p_a, T, b, r) + w_b * psi(p_b, p_exhaust, T, b, r)
+            neg = w_a * psi(p_a, p_exhaust, T, b, r) + w_b * psi(p_supply, p_b, T, b, r)
+            pos, neg = max(pos, 0.0), max(neg, 0.0)
+            rate0 = Cl * pos + leak_pos  # the model's rate at u = 0 (all four edges at the leak)
+            if rate >= rate0:
+                psi_T = pos
+                C = (rate - leak_pos) / pos if pos > 0 else math.inf
+            else:
+                psi_T = neg
+                C = -((leak_neg - rate) / neg if neg > 0 else math.inf)
+            u = self.command_for_conductance(C)
+            b = self.edge(abs(u))[1]
+        return max(-1.0, min(1.0, u)), C, psi_T
+
+
+_DEFAULT: ValveTable | None = None
+
+
+def default_table() -> ValveTable:
+    """The table of the plant's default valve (valve_preset 1, models/valves/enfield_lh05.csv), loaded once."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = ValveTable(DEFAULT_TABLE_PATH)
+    return _DEFAULT
+
+
+def command_for_conductance(C_desired: float, table: ValveTable | None = None) -> float:
+    """Signed command for a signed desired conductance (m3/(s Pa)) with ``table`` (default: the LH-05 CSV)."""
+    return (table or default_table()).command_for_conductance(C_desired)
+
+
+def direction_psi(u_sign: float, p_a: float, p_b: float, p_supply: float, p_exhaust: float, T: float,
+                  critical_ratio: float, laminar_ratio: float = DEFAULT_LAMINAR_RATIO) -> tuple[float, float]:
+    """(psi_a, psi_b) with ``mdot_a = C psi_a`` and ``mdot_b = -C psi_b`` for the edges a command of sign
+    ``u_sign`` opens to conductance C (the leaks of the other two edges left out, as in the paper's eq. 8).
+
+    Both are >= 0 in normal operation (supply above and exhaust below the port pressures):
+    u > 0: psi_a = psi(p_s, p_a), psi_b = psi(p_b, p_atm);  u < 0: psi_a = psi(p_a, p_atm), psi_b = psi(p_s, p_b);
+    with u = -C for u < 0 the same relations mdot_a = u psi_a, mdot_b = -u psi_b hold for both signs.
+    """
+    b, r = critical_ratio, laminar_ratio
+    if u_sign >= 0:
+        return psi(p_supply, p_a, T, b, r), psi(p_b, p_exhaust, T, b, r)
+    return psi(p_a, p_exhaust, T, b, r), psi(p_supply, p_b, T, b, r)
+
