@@ -10,7 +10,8 @@ The air column between them carries the mass flow mdot_ci:
 
 driven by the measured valve pressures and the measured piston position (through V_ci); states P_ci V_ci and
 mdot_ci as in eq. 18.  Between two samples the valve pressure and the position are interpolated linearly and the
-model is integrated in ``observer_substeps`` steps of symplectic Euler with the friction implicit
+model is integrated in ``observer_substeps`` steps of symplectic Euler with the friction implicit (its
+coefficient taken at the start of the sample)
 (mdot' = (mdot + h (P_v - P_c) A_t/L_t)/(1 + h f), then (P V)' = P V + h R T mdot'): unconditionally stable in the
 friction, energy-preserving in the lossless part.  f is the C function of the plant library with the paper's
 friction model (controllers.valve_table.paper_friction) by default, which over-estimates friction (ERRATA) on
@@ -156,17 +157,18 @@ class LineObserver:
         gain = p.A_t / p["line_length"]
         D, mu, RT = p["line_diameter"], p["air_viscosity"], p.RT
         floor = 1e-3 * p["p_atm"] * 1e-9
+        V0, V1 = self.volumes(x0), self.volumes(x)  # linear in x within the stroke
+        # friction coefficient of each side at the start of the sample (it varies slowly), used implicitly
+        f = [self._friction(self.friction_model, self.q[i], 0.5 * (pv + self.X[i] / V0[i]) / RT, D, mu)
+             for i, pv in ((0, pa0), (1, pb0))]
         for j in range(1, n + 1):
             th = j / n
-            xj = x0 + th * (x - x0)
-            V = self.volumes(xj)
+            V = (V0[0] + th * (V1[0] - V0[0]), V0[1] + th * (V1[1] - V0[1]))
             for i, pv in ((0, pa0 + th * (p_va - pa0)), (1, pb0 + th * (p_vb - pb0))):
-                P_c = self.X[i] / V[i]
-                f = self._friction(self.friction_model, self.q[i], 0.5 * (pv + P_c) / RT, D, mu)
-                q = (self.q[i] + h * (pv - P_c) * gain) / (1.0 + h * f)
+                q = (self.q[i] + h * (pv - self.X[i] / V[i]) * gain) / (1.0 + h * f[i])
                 self.q[i] = q
                 self.X[i] = max(self.X[i] + h * RT * q, floor)
-                self.f[i] = f
+        self.f = f
         self._prev = (p_va, p_vb, x)
 
 

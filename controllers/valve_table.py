@@ -14,6 +14,7 @@ Units are SI throughout: conductance m3/(s Pa), pressures Pa absolute, temperatu
 
 from __future__ import annotations
 
+import bisect
 import ctypes
 import math
 from pathlib import Path
@@ -83,8 +84,7 @@ def psi(p_up: float, p_down: float, T: float, critical_ratio: float,
     branch for ``p_down/p_up > laminar_ratio`` (ERRATA.md form; the paper's eq. 40 has its cases swapped).
     Negative when ``p_down > p_up`` (reverse flow).  Computed by the C function ``iso6358_mass_flow`` with C = 1.
     """
-    return library().iso6358_mass_flow(1.0, float(critical_ratio), float(laminar_ratio), float(p_up),
-                                       float(p_down), float(T), float(T))
+    return library().iso6358_mass_flow(1.0, critical_ratio, laminar_ratio, p_up, p_down, T, T)
 
 
 def paper_friction(mdot: float, rho: float, diameter: float, viscosity: float) -> float:
@@ -141,6 +141,8 @@ class ValveTable:
             raise ValueError(f"{self.path}: conductances must be >= 0, non-decreasing and > 0 at full opening")
         if np.any(b <= 0) or np.any(b >= 1):
             raise ValueError(f"{self.path}: critical ratios must be in (0, 1), got {b.tolist()}")
+        # plain lists for the per-sample scalar look-ups (np.interp on one scalar costs microseconds)
+        self._s, self._c, self._b = s.tolist(), c.tolist(), b.tolist()
 
     # -- forward --------------------------------------------------------------
     @property
@@ -156,11 +158,14 @@ class ValveTable:
         """(C, b) of an edge at opening ``s`` by linear interpolation, as the plant's ``valve_edge``.
 
         ``s <= 0`` (a closed edge) gives the leak row; ``s > 1`` is held at full opening."""
+        o, c, b = self._s, self._c, self._b
         if s <= 0.0:
-            return float(self.conductance[0]), float(self.critical_ratio[0])
-        s = min(float(s), 1.0)
-        return (float(np.interp(s, self.opening, self.conductance)),
-                float(np.interp(s, self.opening, self.critical_ratio)))
+            return c[0], b[0]
+        if s >= 1.0:
+            return c[-1], b[-1]
+        i = bisect.bisect_left(o, s)  # o[i-1] < s <= o[i]
+        w = (s - o[i - 1]) / (o[i] - o[i - 1])
+        return c[i - 1] + w * (c[i] - c[i - 1]), b[i - 1] + w * (b[i] - b[i - 1])
 
     def conductance_at(self, s):
         """Vectorized C(s) for openings ``s`` (array-like); s <= 0 gives the leakage."""
@@ -175,13 +180,13 @@ class ValveTable:
         that reaches ``C``: conductances at or below the leak give 0 (the dead band is skipped, never entered),
         conductances above full opening give 1.
         """
-        c, s = self.conductance, self.opening
+        c, s = self._c, self._s
         if not C > c[0]:  # also NaN -> 0
             return 0.0
         if C >= c[-1]:
             return 1.0
-        i = int(np.searchsorted(c, C, side="left"))  # first i with c[i] >= C; c[i-1] < C, so c[i] > c[i-1]
-        return float(s[i - 1] + (C - c[i - 1]) / (c[i] - c[i - 1]) * (s[i] - s[i - 1]))
+        i = bisect.bisect_left(c, C)  # first i with c[i] >= C; c[i-1] < C, so c[i] > c[i-1]
+        return s[i - 1] + (C - c[i - 1]) / (c[i] - c[i - 1]) * (s[i] - s[i - 1])
 
     def command_for_conductance(self, C_desired: float) -> float:
         """Signed valve command in [-1, 1] for a signed desired conductance (m3/(s Pa)).
@@ -232,19 +237,29 @@ class ValveTable:
         Returns (u, C, psi_T): the command, the signed conductance asked for (m3/(s Pa)) and psi_T.
         """
         Cl, bl = self.edge(-1.0)
-        r = laminar_ratio
-        # flows per unit conductance of the four edges (leak-row b for the closed ones)
+        flow = library().iso6358_mass_flow
+        memo = {}
+
+        def edges(b):
+            """psi of the four edges (P->A, A->T, P->B, B->T) at critical ratio b, computed once per b."""
+            if b not in memo:
+                r = laminar_ratio
+                memo[b] = (flow(1.0, b, r, p_supply, p_a, T, T), flow(1.0, b, r, p_a, p_exhaust, T, T),
+                           flow(1.0, b, r, p_supply, p_b, T, T), flow(1.0, b, r, p_b, p_exhaust, T, T))
+            return memo[b]
+
         leak_pos = leak_neg = 0.0
         if leak:
             # u > 0 leaves A->T and P->B closed; u < 0 leaves P->A and B->T closed
-            leak_pos = Cl * (-w_a * psi(p_a, p_exhaust, T, bl, r) - w_b * psi(p_supply, p_b, T, bl, r))
-            leak_neg = Cl * (w_a * psi(p_supply, p_a, T, bl, r) + w_b * psi(p_b, p_exhaust, T, bl, r))
+            pa, at, pb, bt = edges(bl)
+            leak_pos = Cl * (-w_a * at - w_b * pb)
+            leak_neg = Cl * (w_a * pa + w_b * bt)
         b = self.edge(abs(u_prev))[1]
         u = C = psi_T = 0.0
         for _ in range(2):
-            pos = w_a * psi(p_supply, p_a, T, b, r) + w_b * psi(p_b, p_exhaust, T, b, r)
-            neg = w_a * psi(p_a, p_exhaust, T, b, r) + w_b * psi(p_supply, p_b, T, b, r)
-            pos, neg = max(pos, 0.0), max(neg, 0.0)
+            pa, at, pb, bt = edges(b)
+            pos = max(w_a * pa + w_b * bt, 0.0)
+            neg = max(w_a * at + w_b * pb, 0.0)
             rate0 = Cl * pos + leak_pos  # the model's rate at u = 0 (all four edges at the leak)
             if rate >= rate0:
                 psi_T = pos
