@@ -58,5 +58,8 @@ bench: setup fmus
 demo: setup fmus
 	$(PY) -m cosim demo --out out
 
+refs: setup fmus
+	$(PY) -m cosim refs
+
 clean:
 	rm -rf $(BUILD) out

@@ -1,4 +1,4 @@
-"""Command line: ``python -m cosim {freqresp,bench} ...`` (``--help`` on each)."""
+"""Command line: ``python -m cosim {freqresp,bench,run,refs,demo} ...`` (``--help`` on each)."""
 from __future__ import annotations
 
 import argparse
@@ -47,6 +47,51 @@ def bench(args) -> int:
     return 0
 
 
+def run(args) -> int:
+    from .run import run_scenario
+    from .scenario import ScenarioError, load_scenario
+
+    try:
+        sc = load_scenario(args.scenario, args.set or [])
+    except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for w in sc.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    def fmu_log(instance, status, category, message):
+        # warnings as they come; errors are printed once, with the time, when the run stops
+        if status in (1, 2):
+            print(f"warning: FMU {instance!r}: {category}: {message}", file=sys.stderr)
+
+    try:
+        result = run_scenario(sc, args.out, progress=args.progress, plots=not args.no_plots, log_callback=fmu_log)
+    except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if not result.ok:
+        print(f"error: simulation failed at t = {result.error_time:.6g} s: {result.error}", file=sys.stderr)
+        print(f"partial trace ({len(result.trace)} points) written to {Path(args.out) / 'trace.csv'}",
+              file=sys.stderr)
+        return 1
+    from .demo import format_metrics
+
+    print(format_metrics(result.summary))
+    print(f"wrote {', '.join(result.files)} to {args.out}", file=sys.stderr)
+    return 0
+
+
+def refs(args) -> int:
+    from . import refs as r
+
+    return r.main(names=args.names, check=args.check, study=args.sensitivity)
+
+
+def demo(args) -> int:
+    from . import demo as d
+
+    return d.main(args.out, jobs=args.jobs, overrides=args.set or [])
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -66,6 +111,34 @@ def main(argv=None) -> int:
 
     p = sub.add_parser("bench", help="wall time of the actuator FMU vs real time")
     p.set_defaults(func=bench)
+
+    p = sub.add_parser("run", help="run a scenario (TOML) and write its result directory",
+                       description="Run SCENARIO.toml; write DIR/trace.csv, metrics.json, scenario.toml and PNG "
+                                   "plots. Exit status: 0 ok, 1 the simulation failed (partial trace written), "
+                                   "2 scenario error.")
+    p.add_argument("scenario", help="scenario file, e.g. scenarios/turkseven_smc.toml")
+    p.add_argument("--out", required=True, help="result directory")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a key (TOML literal), e.g. line_length=5, reference.frequency_hz=2; repeatable")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar (default: when stderr is a terminal and the run is long)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=run)
+
+    p = sub.add_parser("refs", help="regenerate the golden traces in tests/refs/ and print what changed")
+    p.add_argument("names", nargs="*", help="golden scenarios to regenerate (default: all)")
+    p.add_argument("--check", action="store_true",
+                   help="compare only, write nothing; exit 1 when a trace is outside the tolerance band")
+    p.add_argument("--sensitivity", action="store_true",
+                   help="write nothing: show how far noise-sized and small real perturbations move each trace, "
+                        "in multiples of the tolerance band (the evidence for the band)")
+    p.set_defaults(func=refs)
+
+    p = sub.add_parser("demo", help="both controllers, 10 m line, 1 Hz sine and a step: MSE table, comparison.png")
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--jobs", type=int, default=None, help="parallel runs (default: min(4, CPUs))")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override applied to every run")
+    p.set_defaults(func=demo)
 
     args = parser.parse_args(argv)
     try:

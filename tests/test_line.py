@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from conftest import simulate
-from cosim import bergh_tijdeman
 from cosim.freqresp import first_peak, line_volume_response
 
 R, T, MU = 287.05, 293.15, 1.81e-5

@@ -6,7 +6,6 @@ import math
 import os
 import shutil
 import subprocess
-import textwrap
 import zipfile
 from pathlib import Path
 
@@ -153,8 +152,8 @@ def test_execution_order_follows_dependencies_not_insertion():
     log: list[str] = []
     m = Master()
     c = m.add(Sampler(log=log, name="c"), "c")
-    b = m.add(Sampler(log=log, name="b"), "b")
-    a = m.add(Sampler(log=log, name="a"), "a")
+    m.add(Sampler(log=log, name="b"), "b")
+    m.add(Sampler(log=log, name="a"), "a")
     m.add(Clock(), "src")
     m.connect("b.y", "c.u")
     m.connect("a.y", "b.u")
@@ -598,7 +597,7 @@ def test_fmu_block_ports_units_and_parameter_errors(lag_fmu):
 def test_fmu_step_semantics_one_step_lag(lag_fmu):
     """At t_k the master shows y from the doStep that ended at t_k (inputs held over the step)."""
     m = Master()
-    lag = m.add(_lag(lag_fmu, parameters={"tau": 0.01, "y0": 1.0, "n_sub": 2}))
+    m.add(_lag(lag_fmu, parameters={"tau": 0.01, "y0": 1.0, "n_sub": 2}))
     m.add(Step(time=0.002, initial=0.0, final=10.0, unit="Pa"), "ref")
     m.connect("ref.y", "lag.u")
     m.record("lag.x_int")

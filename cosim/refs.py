@@ -1,0 +1,294 @@
+"""Golden traces: short canonical closed-loop runs whose downsampled traces are committed in tests/refs/.
+
+Each golden scenario is ``tests/refs/NAME.toml`` (a scenario file, run with its default gains from the
+tuning rule) with its reference trace ``tests/refs/NAME.csv``: the :data:`SIGNALS` present in the run, every
+:data:`DECIMATE`-th communication point (every 10 ms), 9 significant digits, with the units row of
+cosim.master.write_csv.
+
+:func:`compare` checks a new trace against a golden one and fails on
+
+* a signal of the golden trace missing from the new one,
+* a shorter time range or a different time grid,
+* a deviation outside the band ``|new - ref| <= RTOL * span + ATOL[unit]`` at any sample, where ``span`` is
+  ``max - min`` of the signal in the golden trace.
+
+Tolerance and why (:data:`RTOL` = 5e-4, :data:`ATOL` = 1e-3 N, 1 Pa, 1 um, 1e-4 of the valve command): the
+runs are deterministic, so on one machine a rerun is bit-identical.  What the band must absorb is
+floating-point noise across machines, compilers, libm and NumPy versions: last-bit differences enter the
+adaptive Dormand-Prince step control of the FMU (relative tolerance 1e-6) and the controllers' arithmetic,
+and the closed loop carries them on.  ``python -m cosim refs --sensitivity`` measures both sides of the
+band on every golden scenario (:func:`sensitivity`):
+
+* noise-sized perturbations (:data:`NOISE_PERTURBATIONS`: the line length by 1 part in 1e9, the solver
+  tolerance by 1 %, i.e. a different step sequence): at most 0.08 of the band (mss_2m_step, valve force
+  F_V, where the valve crosses its dead band), 2e-4 or less elsewhere;
+* small real changes (:data:`CHANGE_PERTURBATIONS`: the first gain +1 %, env_damping +1 %, one more line cell,
+  the derivative filters at 45 instead of 50 Hz): at least 1.3 times the band (env_damping on smc_10m_sine),
+  mostly 4 to 3000 times.
+
+So a change that moves any signal by more than 0.05 % of its span fails, and the noise sits at least 12
+times below that.  (Numbers as measured with the controllers of this writing; rerun ``--sensitivity`` after
+changing them.)  The unit floors only matter for nearly constant signals.  The 10 m golden runs start pre-filled (as
+the turkseven scenarios), the 2 m step runs from vented lines (the filling transient); smc_10m_sine also
+runs seeded sensor noise, so it depends on NumPy's PCG64 / standard_normal stream (stable since NumPy 1.17).
+Short runs (1.5 s) keep the loop's amplification of small differences bounded.
+
+``python -m cosim refs`` reruns all golden scenarios, prints the largest deviation of every signal from the
+committed trace (in units and as a fraction of the band), and rewrites the CSV files.  ``--check`` only
+compares (exit 1 on a failure).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from .master import read_csv, write_csv
+from .scenario import REPO, load_scenario
+
+__all__ = ["REFS_DIR", "SIGNALS", "DECIMATE", "RTOL", "ATOL", "golden_names", "run_golden", "downsample",
+           "tolerances", "compare", "Comparison", "write_golden", "read_golden", "main"]
+
+REFS_DIR = REPO / "tests" / "refs"
+DECIMATE = 10
+SIGNALS = ("ref.F_ref", "plant.F_load", "plant.x_piston", "plant.p_valve_a", "plant.p_valve_b",
+           "plant.p_chamber_a", "plant.p_chamber_b", "ctrl.u", "ctrl.p_chamber_a_est", "ctrl.p_chamber_b_est",
+           "ctrl.F_Vd", "ctrl.F_V")
+"""Signals stored in a golden trace (those the run has)."""
+
+RTOL = 5e-4
+"""Allowed deviation as a fraction of the signal's span (max - min) in the golden trace."""
+
+ATOL = {"N": 1e-3, "Pa": 1.0, "m": 1e-6, "": 1e-4, "1": 1e-4}
+"""Allowed deviation floor by unit (added to RTOL * span); unknown units: 1e-6 of the signal's scale."""
+
+
+def golden_names(refs_dir: Path = REFS_DIR) -> list[str]:
+    """The golden scenarios: stems of tests/refs/*.toml."""
+    return sorted(p.stem for p in Path(refs_dir).glob("*.toml"))
+
+
+def run_golden(name: str, refs_dir: Path = REFS_DIR, overrides: Sequence[str] = (), controller_factory=None):
+    """Run golden scenario ``name`` (no files written); returns the RunResult (full-rate trace)."""
+    from .run import run_scenario
+
+    sc = load_scenario(Path(refs_dir) / f"{name}.toml", list(overrides))
+    return run_scenario(sc, None, progress=False, plots=False, controller_factory=controller_factory)
+
+
+def downsample(df: pd.DataFrame, every: int = DECIMATE, signals: Iterable[str] = SIGNALS) -> pd.DataFrame:
+    """Every ``every``-th row of the ``signals`` present in ``df`` (units kept)."""
+    cols = [c for c in signals if c in df.columns]
+    out = df.iloc[::every][cols].copy()
+    units = df.attrs.get("units", {})
+    out.attrs["units"] = {c: units.get(c, "") for c in cols}
+    return out
+
+
+def _round(df: pd.DataFrame, digits: int = 9) -> pd.DataFrame:
+    out = df.apply(lambda c: c.map(lambda v: float(f"{v:.{digits}g}") if math.isfinite(v) else v))
+    out.attrs["units"] = dict(df.attrs.get("units", {}))
+    return out
+
+
+def write_golden(df: pd.DataFrame, path: Path) -> None:
+    """Write a downsampled trace as a golden CSV (atomic, 9 significant digits)."""
+    write_csv(_round(df), path)
+
+
+def read_golden(path: Path) -> pd.DataFrame:
+    return read_csv(path)
+
+
+def tolerances(ref: pd.DataFrame, rtol: float = RTOL, atol: Mapping[str, float] = ATOL) -> dict[str, float]:
+    """Allowed absolute deviation per signal of the golden trace ``ref``."""
+    units = ref.attrs.get("units", {})
+    out = {}
+    for c in ref.columns:
+        x = ref[c].to_numpy(float)
+        x = x[np.isfinite(x)]
+        span = float(x.max() - x.min()) if x.size else 0.0
+        floor = atol.get(units.get(c, ""), None)
+        if floor is None:
+            floor = 1e-6 * (float(np.max(np.abs(x))) if x.size else 1.0)
+        out[c] = rtol * span + floor
+    return out
+
+
+@dataclass
+class SignalDeviation:
+    signal: str
+    max_abs: float  # largest |new - ref|
+    allowed: float
+    at_time: float
+
+    @property
+    def ratio(self) -> float:
+        return self.max_abs / self.allowed if self.allowed > 0 else math.inf
+
+    @property
+    def ok(self) -> bool:
+        return self.max_abs <= self.allowed
+
+
+@dataclass
+class Comparison:
+    """Result of :func:`compare`; ``ok`` when ``problems`` is empty."""
+
+    problems: list[str] = field(default_factory=list)
+    deviations: dict[str, SignalDeviation] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def report(self) -> str:
+        lines = [f"  {'signal':<22} {'max |new - ref|':>16} {'allowed':>12} {'ratio':>8}  at t (s)"]
+        for d in self.deviations.values():
+            flag = "" if d.ok else "  <-- outside the band"
+            lines.append(f"  {d.signal:<22} {d.max_abs:>16.4g} {d.allowed:>12.4g} {d.ratio:>8.3g}  "
+                         f"{d.at_time:.3f}{flag}")
+        lines += [f"  PROBLEM: {p}" for p in self.problems]
+        return "\n".join(lines)
+
+
+def compare(new: pd.DataFrame, ref: pd.DataFrame, rtol: float = RTOL,
+            atol: Mapping[str, float] = ATOL) -> Comparison:
+    """Compare trace ``new`` (full-rate or downsampled) with golden trace ``ref`` (see the module docstring)."""
+    res = Comparison()
+    t_ref = ref.index.to_numpy(float)
+    t_new = new.index.to_numpy(float)
+    missing = [c for c in ref.columns if c not in new.columns]
+    if missing:
+        res.problems.append(f"signal(s) missing from the new trace: {', '.join(missing)}")
+    if t_new.size == 0:
+        res.problems.append("the new trace is empty")
+        return res
+    if t_new[-1] < t_ref[-1] - 1e-9:
+        res.problems.append(f"shorter time range: the new trace ends at t = {t_new[-1]:.6g} s, "
+                            f"the golden one at {t_ref[-1]:.6g} s")
+    # the golden points in the new trace (it may be full-rate)
+    idx = np.searchsorted(t_new, t_ref - 1e-9)
+    found = (idx < t_new.size) & (np.abs(t_new[np.minimum(idx, t_new.size - 1)] - t_ref) <= 1e-9)
+    if not found.all():
+        first = t_ref[~found][0]
+        if t_new[-1] >= t_ref[-1] - 1e-9:  # not a truncation: the grids differ
+            res.problems.append(f"time grid differs: golden time {first:.6g} s not in the new trace")
+    if not found.any():
+        return res
+    rows = idx[found]
+    tol = tolerances(ref, rtol, atol)
+    for c in ref.columns:
+        if c not in new.columns:
+            continue
+        r = ref[c].to_numpy(float)[found]
+        n = new[c].to_numpy(float)[rows]
+        d = np.abs(n - r)
+        bad_nan = np.isnan(n) != np.isnan(r)
+        d = np.where(np.isnan(n) & np.isnan(r), 0.0, d)
+        d = np.where(bad_nan, np.inf, d)
+        k = int(np.argmax(d))
+        dev = SignalDeviation(c, float(d[k]), tol[c], float(t_ref[found][k]))
+        res.deviations[c] = dev
+        if not dev.ok:
+            res.problems.append(f"{c}: deviates by {dev.max_abs:.4g} at t = {dev.at_time:.4g} s "
+                                f"(allowed {dev.allowed:.4g}, {dev.ratio:.3g} x the band)")
+    return res
+
+
+NOISE_PERTURBATIONS = (
+    ("line_length x (1 + 1e-9)", lambda plant, gains: [f"line_length={plant['line_length'] * (1 + 1e-9)!r}"]),
+    ("solver_tolerance +1 %", lambda plant, gains: [f"solver_tolerance={plant['solver_tolerance'] * 1.01!r}"]),
+)
+"""Perturbations of the size of floating-point noise: last-bit-like, and a different adaptive step sequence
+of the FMU's solver (what another compiler or libm can cause).  A golden comparison must pass them."""
+
+CHANGE_PERTURBATIONS = (
+    ("first gain +1 %", lambda plant, gains: [f"controller.gains.{next(iter(gains))}="
+                                              f"{gains[next(iter(gains))] * 1.01!r}"]),
+    ("env_damping +1 %", lambda plant, gains: [f"env_damping={plant['env_damping'] * 1.01!r}"]),
+    ("line_segments + 1", lambda plant, gains: [f"line_segments={plant['line_segments'] + 1}"]),
+    ("cutoff_hz 50 -> 45", lambda plant, gains: ["controller.gains.cutoff_hz=45.0"] if "cutoff_hz" in gains else []),
+)
+"""Small real changes of the plant or the controller; a golden comparison should notice them."""
+
+
+def sensitivity(names: Sequence[str] | None = None, refs_dir: Path = REFS_DIR, out=sys.stdout) -> list[tuple]:
+    """How far each perturbation moves each golden trace, as a multiple of the tolerance band.
+
+    Returns rows (golden, kind, perturbation, worst ratio, worst signal); prints a table.
+    """
+    rows = []
+    print(f"{'golden':<14} {'kind':<7} {'perturbation':<26} {'worst |dev| / band':>19}  signal", file=out)
+    for name in names or golden_names(refs_dir):
+        base = run_golden(name, refs_dir)
+        sc = load_scenario(Path(refs_dir) / f"{name}.toml")
+        plant, gains = sc.plant_dict(), base.summary["gains"]
+        ref = _round(downsample(base.trace))
+        for kind, table in (("noise", NOISE_PERTURBATIONS), ("change", CHANGE_PERTURBATIONS)):
+            for label, make in table:
+                ov = make(plant, gains)
+                if not ov:
+                    continue
+                new = run_golden(name, refs_dir, ov)
+                if not new.ok:
+                    rows.append((name, kind, label, math.inf, "run failed"))
+                else:
+                    c = compare(downsample(new.trace), ref)
+                    worst = max(c.deviations.values(), key=lambda d: d.ratio)
+                    rows.append((name, kind, label, worst.ratio, worst.signal))
+                r = rows[-1]
+                print(f"{r[0]:<14} {r[1]:<7} {r[2]:<26} {r[3]:>19.3g}  {r[4]}", file=out)
+    return rows
+
+
+def _show(p: Path) -> str:
+    try:
+        return str(Path(p).resolve().relative_to(REPO))
+    except ValueError:
+        return str(p)
+
+
+def main(names: Sequence[str] | None = None, check: bool = False, refs_dir: Path = REFS_DIR,
+         study: bool = False) -> int:
+    refs_dir = Path(refs_dir)
+    all_names = golden_names(refs_dir)
+    names = list(names) if names else all_names
+    unknown = [n for n in names if n not in all_names]
+    if unknown:
+        print(f"error: no golden scenario {', '.join(unknown)} in {refs_dir} (have: {', '.join(all_names)})",
+              file=sys.stderr)
+        return 2
+    if study:
+        sensitivity(names, refs_dir)
+        return 0
+    failed = run_failed = 0
+    for name in names:
+        csv = refs_dir / f"{name}.csv"
+        res = run_golden(name, refs_dir)
+        if not res.ok:
+            print(f"{name}: the run FAILED at t = {res.error_time:.6g} s: {res.error}", file=sys.stderr)
+            run_failed += 1
+            continue
+        new = downsample(res.trace)
+        if csv.exists():
+            cmp = compare(new, read_golden(csv))
+            status = "unchanged (within the band)" if cmp.ok else "CHANGED"
+            print(f"{name}: {status}, max deviation per signal from {_show(csv)}:")
+            print(cmp.report())
+            failed += 0 if cmp.ok else 1
+        else:
+            print(f"{name}: new golden trace ({len(new)} points, {len(new.columns)} signals)")
+        if not check:
+            write_golden(new, csv)
+            print(f"  wrote {_show(csv)} ({csv.stat().st_size / 1e3:.1f} kB)")
+    if not check:
+        total = sum(p.stat().st_size for p in refs_dir.glob("*.csv"))
+        print(f"golden traces: {total / 1e3:.1f} kB in {_show(refs_dir)}")
+    return 1 if run_failed or (check and failed) else 0
