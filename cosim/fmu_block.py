@@ -20,7 +20,6 @@ multiple of its communication step.
 from __future__ import annotations
 
 import collections
-import ctypes
 import difflib
 import logging
 import os
@@ -75,14 +74,20 @@ class FMUError(RuntimeError):
 
 def logging_callbacks(on_log) -> fmi2CallbackFunctions:
     """fmi2CallbackFunctions whose logger calls ``on_log(env, instance_name, status, category, message)``
-    with the printf-style message already formatted (bytes). Keep a reference while the FMU lives."""
-    from fmpy.logging import addLoggerProxy
+    (bytes). Keep a reference while the FMU lives.
+
+    The message is the logger's format string with '%%' undone: this project's FMUs pass the whole text that way.
+    An FMU that passes variadic arguments shows its raw format. fmpy's native logger proxy, which formats them, is
+    not used: it keeps one global target, so with several FMUs every message reached the last one's callback and,
+    once that callback was freed, crashed the process."""
+
+    def logger(env, instance_name, status, category, message):
+        on_log(env, instance_name, status, category, (message or b"").replace(b"%%", b"%"))
 
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(on_log)
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-    addLoggerProxy(ctypes.byref(callbacks))
     return callbacks
 
 

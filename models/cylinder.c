@@ -53,7 +53,7 @@ void cylinder_derivatives(const CylinderParams *p, const double *x, double p_a, 
     switch (p->friction) {
     case FRICTION_LUGRE: {
         const double g = stribeck(p, v);
-        dz = g > 0.0 ? v - p->lugre_stiffness * fabs(v) * z / g : v;
+        dz = g > 0.0 ? v - p->lugre_stiffness * fabs(v) * z / g : 0.0; /* no friction: the bristles stay relaxed */
         friction = p->lugre_stiffness * z + p->lugre_damping * dz + p->viscous * v;
         break;
     }

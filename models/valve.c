@@ -7,37 +7,37 @@
 
 int valve_table_check(const ValveTable *t, char *message, size_t size) {
     if (t->points < 2 || t->points > VALVE_TABLE_MAX) {
-        snprintf(message, size, "valve table: expected 2 <= points <= %d but was %d", VALVE_TABLE_MAX, t->points);
+        snprintf(message, size, "valve_table_points: expected 2 <= points <= %d but was %d", VALVE_TABLE_MAX, t->points);
         return 1;
     }
     if (t->opening[0] != 0.0 || t->opening[t->points - 1] != 1.0) {
-        snprintf(message, size, "valve table: openings must run from 0 to 1 but run from %g to %g", t->opening[0],
-                 t->opening[t->points - 1]);
+        snprintf(message, size, "valve_opening must run from 0 to 1 but runs from valve_opening[1] = %g to "
+                 "valve_opening[%d] = %g", t->opening[0], t->points, t->opening[t->points - 1]);
         return 1;
     }
-    if (!(t->laminar_ratio > 0.9 && t->laminar_ratio < 1.0)) {
-        snprintf(message, size, "valve_laminar_ratio = %g is outside (0.9, 1)", t->laminar_ratio);
+    if (!(t->laminar_ratio >= 0.9 && t->laminar_ratio < 1.0)) {
+        snprintf(message, size, "valve_laminar_ratio = %g is outside [0.9, 1)", t->laminar_ratio);
         return 1;
     }
     for (int i = 0; i < t->points; i++) {
         if (i > 0 && !(t->opening[i] > t->opening[i - 1])) {
-            snprintf(message, size, "valve table: opening[%d] = %g must be greater than opening[%d] = %g", i + 1,
+            snprintf(message, size, "valve_opening[%d] = %g must be greater than valve_opening[%d] = %g", i + 1,
                      t->opening[i], i, t->opening[i - 1]);
             return 1;
         }
         if (!(t->conductance[i] >= 0.0) || (i > 0 && t->conductance[i] < t->conductance[i - 1])) {
-            snprintf(message, size, "valve table: conductance[%d] = %g m3/(s Pa) must be >= 0 and non-decreasing",
+            snprintf(message, size, "valve_conductance[%d] = %g m3/(s Pa) must be >= 0 and non-decreasing",
                      i + 1, t->conductance[i]);
             return 1;
         }
         if (!(t->critical_ratio[i] > 0.0 && t->critical_ratio[i] < t->laminar_ratio)) {
-            snprintf(message, size, "valve table: critical_ratio[%d] = %g must be in (0, laminar ratio %g)", i + 1,
+            snprintf(message, size, "valve_critical_ratio[%d] = %g must be in (0, valve_laminar_ratio = %g)", i + 1,
                      t->critical_ratio[i], t->laminar_ratio);
             return 1;
         }
     }
     if (t->conductance[t->points - 1] <= 0.0) {
-        snprintf(message, size, "valve table: full-open conductance must be > 0");
+        snprintf(message, size, "valve_conductance[%d] (full opening) must be > 0", t->points);
         return 1;
     }
     return 0;

@@ -97,3 +97,13 @@ def test_lugre_sticks_below_breakaway(force, moves):
     travel = df["flange.s"].iloc[-1] - 0.08
     assert (travel > 1e-3) == moves
     assert travel < 1e-4 or moves
+
+
+def test_lugre_without_friction_slides_freely():
+    """Coulomb = stiction = 0: LuGre has nothing to hold with; it must move as the frictionless model does."""
+    common = {"env_stiffness": 0.0, "cylinder_viscous": 0.0, "cylinder_coulomb": 0.0, "cylinder_stiction": 0.0}
+    inputs = {"port_a.p": 1.5e5, "port_b.p": 1.5e5}
+    free = simulate("cylinder", 0.2, 1e-3, {**common, "cylinder_friction_model": 0}, inputs, ["flange.s"])
+    lugre = simulate("cylinder", 0.2, 1e-3, {**common, "cylinder_friction_model": 2}, inputs, ["flange.s"])
+    assert free["flange.s"].iloc[-1] - 0.08 > 5e-3
+    assert lugre["flange.s"].iloc[-1] == pytest.approx(free["flange.s"].iloc[-1], rel=1e-6)

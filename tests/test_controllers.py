@@ -27,9 +27,13 @@ H = 1e-3
 SENSORS = ["p_valve_a", "p_valve_b", "x_piston", "F_load"]
 PLANT_OUT = SENSORS + ["p_chamber_a", "p_chamber_b"]
 
-needs_build = pytest.mark.skipif(not (FMU.is_file() and LIBRARY_PATH.is_file()),
-                                 reason="run `make fmus` first (fmus/build/actuator.fmu, libpneumatic.so)")
-pytestmark = needs_build
+
+@pytest.fixture(autouse=True, scope="module")
+def built():
+    """A missing build is a failure, not a skip (make test builds it)."""
+    for path in (FMU, LIBRARY_PATH):
+        if not path.is_file():
+            pytest.fail(f"{path} is missing: run `make fmus`")
 
 
 # ---------------------------------------------------------------------------

@@ -90,3 +90,47 @@ def test_a_diverging_state_is_an_error_not_nan():
     assert r.returncode == 1
     assert "doStep failed" in r.stderr and ("solver" in r.stderr or "not physical" in r.stderr)
     assert "nan" not in r.stdout.lower()
+
+
+def test_model_exchange_discards_a_non_physical_trial_state_and_recovers():
+    """An importer's integrator may try a state with p < 0: the FMU answers fmi2Discard (not a dead instance)."""
+    import ctypes
+
+    from fmpy import extract
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Model
+
+    md = read_model_description(fmu("chamber"))
+    unzipdir = extract(fmu("chamber"))
+    model = FMU2Model(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="chamber", instanceName="trial")
+    model.instantiate()
+    try:
+        model.setupExperiment(startTime=0.0)
+        model.enterInitializationMode()
+        model.exitInitializationMode()
+        model.enterContinuousTimeMode()
+        dx = (ctypes.c_double * 2)()
+        model.setContinuousStates((ctypes.c_double * 2)(-1.0, 293.15), 2)
+        with pytest.raises(FMICallException) as e:
+            model.getDerivatives(dx, 2)
+        assert e.value.status == 2  # fmi2Discard
+        model.setContinuousStates((ctypes.c_double * 2)(2e5, 293.15), 2)
+        model.getDerivatives(dx, 2)
+        assert all(map(lambda v: v == v, dx))
+    finally:
+        model.freeInstance()
+
+
+def test_each_fmu_block_logs_to_its_own_callback():
+    from cosim.fmu_block import FMUBlock, FMUError
+
+    got = []
+    a = FMUBlock("A", fmu("line"), step_size=1e-3, log_callback=lambda *m: got.append(("a",) + m))
+    b = FMUBlock("B", fmu("line"), step_size=1e-3, log_callback=lambda *m: got.append(("b",) + m))
+    try:
+        with pytest.raises(FMUError, match="port_b.p = -5 Pa must be > 0"):
+            a.step(0.0, {"port_a.m_flow": 0.0, "port_b.p": -5.0})
+    finally:
+        a.terminate()
+        b.terminate()
+    assert [(who, name) for who, name, *_ in got] == [("a", "A")]

@@ -465,6 +465,7 @@ def test_csv_written_atomically(tmp_path, monkeypatch):
 # ---------------------------------------------------------------------------
 
 _LAG_C = r"""
+#include <stdio.h>
 #include <stdlib.h>
 #include <stddef.h>
 typedef void *C;
@@ -490,7 +491,8 @@ EXPORT int fmi2SetupExperiment(C c, int td, double tol, double t0, int sd, doubl
     ((M *)c)->r[T] = t0; return 0; }
 EXPORT int fmi2EnterInitializationMode(C c) { return 0; }
 EXPORT int fmi2ExitInitializationMode(C c) { M *m = c; m->r[Y] = m->r[Y0]; m->r[XINT] = 0;
-    m->cb->logger(m->cb->env, m->name, 0, "logAll", "initialized with tau=%g", m->r[TAU]); return 0; }
+    char text[64]; snprintf(text, sizeof text, "initialized with tau=%g", m->r[TAU]);
+    m->cb->logger(m->cb->env, m->name, 0, "logAll", text); return 0; }
 EXPORT int fmi2Terminate(C c) { return 0; }
 EXPORT int fmi2Reset(C c) { defaults(c); return 0; }
 EXPORT int fmi2GetReal(C c, const VR vr[], size_t n, double v[]) {
@@ -504,7 +506,8 @@ EXPORT int fmi2SetInteger(C c, const VR vr[], size_t n, const int v[]) {
 EXPORT int fmi2DoStep(C c, double t, double h, int flag) {
     M *m = c;
     if (t >= m->r[FAILAT]) {
-        m->cb->logger(m->cb->env, m->name, 3, "logStatusError", "injected failure at t=%g", t);
+        char text[64]; snprintf(text, sizeof text, "injected failure at t=%g", t);
+        m->cb->logger(m->cb->env, m->name, 3, "logStatusError", text);
         return 3; }
     double dt = h / m->n_sub;
     for (int i = 0; i < m->n_sub; i++) m->r[Y] += dt * (m->r[U] - m->r[Y]) / m->r[TAU];
@@ -550,11 +553,11 @@ _LAG_XML = """<?xml version="1.0" encoding="UTF-8"?>
 
 @pytest.fixture(scope="module")
 def lag_fmu(tmp_path_factory):
-    """A first-order lag FMU (explicit Euler) compiled on the fly; skipped without a C compiler."""
-    fmpy = pytest.importorskip("fmpy")
+    """A first-order lag FMU (explicit Euler) compiled on the fly with the C compiler the project needs anyway."""
+    import fmpy
+
     cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None or not fmpy.platform.startswith("linux"):
-        pytest.skip("needs a C compiler on Linux to build the test FMU")
+    assert cc is not None, "no C compiler (cc or gcc): the project's build needs one"
     d = tmp_path_factory.mktemp("lagfmu")
     (d / "lag.c").write_text(_LAG_C)
     so = d / ("lag" + fmpy.sharedLibraryExtension)
@@ -675,10 +678,10 @@ def test_fmu_default_log_goes_to_python_logging(lag_fmu, caplog):
 LINE_FMU = ROOT / "fmus" / "build" / "line.fmu"
 
 
-@pytest.mark.skipif(not LINE_FMU.exists(), reason="fmus/build/line.fmu not built")
 def test_line_fmu_runs_with_default_ports():
-    pytest.importorskip("fmpy")
     from cosim.fmu_block import FMUBlock
+
+    assert LINE_FMU.exists(), f"{LINE_FMU} is missing: run `make fmus`"
 
     line = FMUBlock("line", LINE_FMU, parameters={}, step_size=H)
     unzip = line.unzip_directory

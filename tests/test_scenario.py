@@ -621,7 +621,9 @@ def test_golden_files_are_small():
 def _golden_names():
     from cosim.refs import golden_names
 
-    return golden_names()
+    names = golden_names()
+    assert len(names) >= 4, "tests/refs/ has lost its golden scenarios"
+    return names
 
 
 @needs_fmu

@@ -83,8 +83,9 @@ static inline int valve_table_from(ValveTable *t, int preset, int points, const 
 
 #define CHAMBER_PARAMETERS(X, A)                                                                                          \
     X(INTEGER, chamber_heat_model, "chamber_heat_model", parameter, fixed, "1", 0, 0, 2,                                 \
-      "Chamber thermodynamics: 0 isothermal (Turkseven & Ueda), 1 polytropic, 2 adiabatic with convective wall "         \
-      "exchange (Herzig et al. 2018, eq. 11)")                                                                           \
+      "Chamber thermodynamics: 0 isothermal (Turkseven & Ueda), 1 polytropic (pressure only: T stays T_air, so "        \
+      "the reported T and air mass are the isothermal ones), 2 adiabatic with convective wall exchange (Herzig et al. " \
+      "2018, eq. 11)")                                                                           \
     X(REAL, chamber_polytropic_exponent, "chamber_polytropic_exponent", parameter, fixed, "1", 1.2, 1.0, 1.4,          \
       "Polytropic exponent for chamber_heat_model = 1. Default: 1.2, the value that matches Herzig et al.'s initial "    \
       "stiffnesses (ERRATA.md)")                                                                                         \
@@ -155,6 +156,7 @@ static inline int valve_table_from(ValveTable *t, int preset, int points, const 
 #define SOLVER_PARAMETERS(X, A)                                                                                           \
     X(REAL, solver_tolerance, "solver_tolerance", parameter, fixed, "1", 1e-6, 1e-12, 1e-2,                              \
       "Relative error tolerance of the embedded Dormand-Prince 5(4) solver (co-simulation; the importer's "             \
-      "SetupExperiment tolerance overrides it). Default: 1e-6, pressures to about 0.1 Pa")
+      "SetupExperiment tolerance overrides it). Default: 1e-6, within 1 % of span of a 1e-9 reference; 1e-8 for 1e-4 "    \
+      "(tests/test_assembly.py)")
 
 #endif

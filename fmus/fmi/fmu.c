@@ -36,6 +36,20 @@ static const Descriptor descriptors[] = {MODEL_VARIABLES(DESC_SCALAR, DESC_ARRAY
 
 /* --- helpers --- */
 
+/* The message goes to the logger as its format string, '%' doubled, with no variadic arguments: importers that
+ * cannot read C varargs (Python through ctypes) receive the whole text, printf-style importers print it. */
+static void log_formatted(const fmi2CallbackFunctions *callbacks, const char *instance, fmi2Status status,
+                          const char *category, const char *text) {
+    char escaped[2 * (MODEL_MESSAGE_SIZE + 128) + 1];
+    size_t j = 0;
+    for (const char *c = text; *c && j + 2 < sizeof escaped; c++) {
+        if (*c == '%') escaped[j++] = '%';
+        escaped[j++] = *c;
+    }
+    escaped[j] = 0;
+    callbacks->logger(callbacks->componentEnvironment, instance, status, category, escaped);
+}
+
 void model_log(ModelInstance *inst, fmi2Status status, const char *category, const char *format, ...) {
     if (!inst->callbacks.logger) return;
     if (status < fmi2Warning && !inst->logging_on) return;
@@ -44,7 +58,7 @@ void model_log(ModelInstance *inst, fmi2Status status, const char *category, con
     va_start(args, format);
     vsnprintf(buf, sizeof buf, format, args);
     va_end(args);
-    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->instance_name, status, category, "%s", buf);
+    log_formatted(&inst->callbacks, inst->instance_name, status, category, buf);
 }
 
 static fmi2Status fail(ModelInstance *inst, const char *format, ...) {
@@ -125,6 +139,11 @@ static fmi2Status initialize(ModelInstance *inst) {
 static fmi2Status update_outputs(ModelInstance *inst) {
     if (inst->outputs_valid) return fmi2OK;
     if (model_derivatives(inst, inst->time, inst->x, inst->dx)) {
+        if (inst->type == fmi2ModelExchange) {
+            /* a trial state of the importer's integrator: fmi2Discard lets it retry with a smaller step */
+            model_log(inst, fmi2Discard, "logStatusDiscard", "%s", inst->message);
+            return fmi2Discard;
+        }
         inst->mode = MODE_ERROR;
         return fail(inst, "%s", inst->message);
     }
@@ -160,9 +179,10 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
     char expected[64];
     model_guid(expected, sizeof expected);
     if (!guid || strcmp(guid, expected) != 0) {
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "GUID %s does not match this binary's %s: modelDescription.xml and binary are from different "
-                          "builds", guid ? guid : "(null)", expected);
+        char text[256];
+        snprintf(text, sizeof text, "GUID %s does not match this binary's %s: modelDescription.xml and binary are "
+                 "from different builds", guid ? guid : "(null)", expected);
+        log_formatted(functions, name, fmi2Error, "logStatusError", text);
         return NULL;
     }
     ModelInstance *inst = calloc(1, sizeof *inst);
@@ -185,7 +205,8 @@ FMI2_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
     (void)stop;
     CHECK_INSTANCE(c)
     if (tolerance_defined) {
-        if (!(tolerance > 0.0 && tolerance < 0.1)) return fail(inst, "tolerance = %g must be in (0, 0.1)", tolerance);
+        if (!(tolerance >= 1e-12 && tolerance <= 1e-2))
+            return fail(inst, "tolerance = %g is outside the allowed range [1e-12, 0.01]", tolerance);
         inst->tolerance = tolerance;
         inst->tolerance_defined = 1;
     }
@@ -241,8 +262,9 @@ static fmi2Status access_values(ModelInstance *inst, const fmi2ValueReference vr
         if (inst->mode == MODE_INITIALIZATION && !inst->outputs_valid) {
             if (initialize(inst) != fmi2OK) return fmi2Error;
             inst->mode = MODE_INITIALIZATION;
-        } else if (inst->mode != MODE_INSTANTIATED && update_outputs(inst) != fmi2OK) {
-            return fmi2Error;
+        } else if (inst->mode != MODE_INSTANTIATED) {
+            const fmi2Status status = update_outputs(inst);
+            if (status != fmi2OK) return status;
         }
     }
     for (size_t i = 0; i < n; i++) {
@@ -439,7 +461,8 @@ FMI2_EXPORT fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x
 FMI2_EXPORT fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real x[], size_t nx) {
     CHECK_INSTANCE(c)
     CHECK_NX("fmi2GetDerivatives")
-    if (update_outputs(inst) != fmi2OK) return fmi2Error;
+    const fmi2Status status = update_outputs(inst);
+    if (status != fmi2OK) return status;
     memcpy(x, inst->dx, inst->nx * sizeof(double));
     for (size_t i = inst->nx; i < nx; i++) x[i] = 0.0;
     return fmi2OK;

@@ -115,8 +115,8 @@ int main(void) {
             xml_text(e->description);
             printf("\">\n      <%s", integer ? "Integer" : "Real");
             if (!integer && e->unit[0] && strcmp(e->unit, "1") != 0) printf(" unit=\"%s\"", e->unit);
-            if (parameter || input) {
-                number("start", e->start_array ? e->start_array[j] : e->start, integer);
+            if (parameter || input) number("start", e->start_array ? e->start_array[j] : e->start, integer);
+            if (parameter && e->min < e->max) { /* inputs are not range-checked: no min/max for them */
                 if (isfinite(e->min)) number("min", e->min, integer);
                 if (isfinite(e->max)) number("max", e->max, integer);
             }

@@ -94,7 +94,7 @@ int solver_advance(ModelInstance *inst, double t_end) {
         }
         norm = sqrt(norm / (double)n);
 
-        if (norm <= 1.0 || h <= h_min) {
+        if (norm <= 1.0 || (h <= h_min && isfinite(norm))) {
             t = last ? t_end : t + h;
             memcpy(x, y, n * sizeof(double));
             memcpy(k[0], k[6], n * sizeof(double));
