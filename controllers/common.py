@@ -139,7 +139,7 @@ def plant_from_dict(plant: Mapping[str, Any] | None) -> Plant:
     A1 = 0.25 * math.pi * values["cylinder_bore"] ** 2
     A_rod = 0.25 * math.pi * values["cylinder_rod_diameter"] ** 2
     A_t = 0.25 * math.pi * values["line_diameter"] ** 2
-    return Plant(values=values, table=ValveTable(Path(table_path)), A1=A1, A2=A1 - A_rod, A_rod=A_rod, A_t=A_t,
+    return Plant(values=values, table=ValveTable(Path(table_path), values["valve_laminar_ratio"]), A1=A1, A2=A1 - A_rod, A_rod=A_rod, A_t=A_t,
                  V_L=A_t * values["line_length"], RT=GAS_CONSTANT * values["T_air"], M=M,
                  B=values["cylinder_viscous"] + values["env_damping"])
 

@@ -14,7 +14,6 @@ Units are SI throughout: conductance m3/(s Pa), pressures Pa absolute, temperatu
 
 from __future__ import annotations
 
-import bisect
 import ctypes
 import math
 from pathlib import Path
@@ -50,6 +49,18 @@ DEFAULT_LAMINAR_RATIO = 0.995
 # the C physics library
 # ---------------------------------------------------------------------------
 
+VALVE_TABLE_MAX = 8
+"""Rows of models/valve.h's ValveTable."""
+
+
+class CValveTable(ctypes.Structure):
+    """models/valve.h ValveTable: the table as the plant's valve functions read it."""
+
+    _fields_ = [("points", ctypes.c_int), ("opening", ctypes.c_double * VALVE_TABLE_MAX),
+                ("conductance", ctypes.c_double * VALVE_TABLE_MAX),
+                ("critical_ratio", ctypes.c_double * VALVE_TABLE_MAX), ("laminar_ratio", ctypes.c_double)]
+
+
 _LIB: ctypes.CDLL | None = None
 
 
@@ -71,6 +82,15 @@ def library() -> ctypes.CDLL:
         lib.iso6358_mass_flow.argtypes = [d, d, d, d, d, d, d]
         lib.line_friction_coefficient.restype = d
         lib.line_friction_coefficient.argtypes = [ctypes.c_int, d, d, d, d]
+        table, pd_ = ctypes.POINTER(CValveTable), ctypes.POINTER(d)
+        lib.valve_table_check.restype = ctypes.c_int
+        lib.valve_table_check.argtypes = [table, ctypes.c_char_p, ctypes.c_size_t]
+        lib.valve_edge.restype = None
+        lib.valve_edge.argtypes = [table, d, pd_, pd_]
+        lib.valve_opening_for_conductance.restype = d
+        lib.valve_opening_for_conductance.argtypes = [table, d]
+        lib.valve_port_flows.restype = None
+        lib.valve_port_flows.argtypes = [table, d, d, d, d, d, d, d, d, pd_, pd_]
         _LIB = lib
     return _LIB
 
@@ -111,7 +131,7 @@ class ValveTable:
         critical_ratio: critical pressure ratio b(s).
     """
 
-    def __init__(self, path: str | Path = DEFAULT_TABLE_PATH):
+    def __init__(self, path: str | Path = DEFAULT_TABLE_PATH, laminar_ratio: float = DEFAULT_LAMINAR_RATIO):
         self.path = Path(path)
         rows = []
         header_seen = False
@@ -141,8 +161,17 @@ class ValveTable:
             raise ValueError(f"{self.path}: conductances must be >= 0, non-decreasing and > 0 at full opening")
         if np.any(b <= 0) or np.any(b >= 1):
             raise ValueError(f"{self.path}: critical ratios must be in (0, 1), got {b.tolist()}")
-        # plain lists for the per-sample scalar look-ups (np.interp on one scalar costs microseconds)
-        self._s, self._c, self._b = s.tolist(), c.tolist(), b.tolist()
+        if len(s) > VALVE_TABLE_MAX:
+            raise ValueError(f"{self.path}: at most {VALVE_TABLE_MAX} rows, got {len(s)}")
+        pad = lambda a: (ctypes.c_double * VALVE_TABLE_MAX)(*(list(a) + [a[-1]] * (VALVE_TABLE_MAX - len(a))))  # noqa: E731
+        self.c_table = CValveTable(len(s), pad(s), pad(c), pad(b), laminar_ratio)
+        message = ctypes.create_string_buffer(256)
+        if library().valve_table_check(ctypes.byref(self.c_table), message, 256):
+            raise ValueError(f"{self.path}: {message.value.decode()}")
+        self._C, self._b = ctypes.c_double(), ctypes.c_double()
+        lib = library()  # bound once: these run several times per controller sample
+        self._edge, self._inverse, self._ref = lib.valve_edge, lib.valve_opening_for_conductance, ctypes.byref(self.c_table)
+        self._C_ref, self._b_ref = ctypes.byref(self._C), ctypes.byref(self._b)
 
     # -- forward --------------------------------------------------------------
     @property
@@ -155,38 +184,24 @@ class ValveTable:
         return float(self.conductance[-1])
 
     def edge(self, s: float) -> tuple[float, float]:
-        """(C, b) of an edge at opening ``s`` by linear interpolation, as the plant's ``valve_edge``.
+        """(C, b) of an edge at opening ``s``: the plant's ``valve_edge`` (models/valve.c).
 
         ``s <= 0`` (a closed edge) gives the leak row; ``s > 1`` is held at full opening."""
-        o, c, b = self._s, self._c, self._b
-        if s <= 0.0:
-            return c[0], b[0]
-        if s >= 1.0:
-            return c[-1], b[-1]
-        i = bisect.bisect_left(o, s)  # o[i-1] < s <= o[i]
-        w = (s - o[i - 1]) / (o[i] - o[i - 1])
-        return c[i - 1] + w * (c[i] - c[i - 1]), b[i - 1] + w * (b[i] - b[i - 1])
+        self._edge(self._ref, s, self._C_ref, self._b_ref)
+        return self._C.value, self._b.value
 
     def conductance_at(self, s):
-        """Vectorized C(s) for openings ``s`` (array-like); s <= 0 gives the leakage."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-        return np.interp(s, self.opening, self.conductance)
+        """C(s) for openings ``s`` (array-like), elementwise through :meth:`edge`."""
+        return np.array([self.edge(float(x))[0] for x in np.atleast_1d(s)]).reshape(np.shape(s))
 
     # -- inverse --------------------------------------------------------------
     def opening_for_conductance(self, C: float) -> float:
-        """Smallest opening s in [0, 1] whose conductance reaches ``C`` (m3/(s Pa), >= 0).
-
-        C(s) is monotone and piecewise linear but flat over the dead band, so the inverse takes the first segment
-        that reaches ``C``: conductances at or below the leak give 0 (the dead band is skipped, never entered),
-        conductances above full opening give 1.
-        """
-        c, s = self._c, self._s
-        if not C > c[0]:  # also NaN -> 0
+        """Smallest opening s in [0, 1] whose conductance reaches ``C`` (m3/(s Pa), >= 0): the plant library's
+        ``valve_opening_for_conductance``.  The dead band is skipped, never entered: conductances at or below the
+        leak give 0, above full opening 1."""
+        if not C > 0.0:  # also NaN -> 0
             return 0.0
-        if C >= c[-1]:
-            return 1.0
-        i = bisect.bisect_left(c, C)  # first i with c[i] >= C; c[i-1] < C, so c[i] > c[i-1]
-        return s[i - 1] + (C - c[i - 1]) / (c[i] - c[i - 1]) * (s[i] - s[i - 1])
+        return self._inverse(self._ref, C)
 
     def command_for_conductance(self, C_desired: float) -> float:
         """Signed valve command in [-1, 1] for a signed desired conductance (m3/(s Pa)).
@@ -203,17 +218,11 @@ class ValveTable:
 
         Same edge logic as the plant (models/valve.c ``valve_port_flows``): ``u > 0`` opens P->A and B->T to
         ``|u|``, the other two edges leak; isothermal, every temperature ``T``."""
-        u = max(-1.0, min(1.0, float(u)))
-        C_open, b_open = self.edge(abs(u))
-        C_closed, b_closed = self.edge(-1.0)
-        if u > 0:
-            C_pa, b_pa, C_pb, b_pb = C_open, b_open, C_closed, b_closed
-        else:
-            C_pa, b_pa, C_pb, b_pb = C_closed, b_closed, C_open, b_open
-        # B->T opens with P->A, A->T with P->B
-        m_a = C_pa * psi(p_supply, p_a, T, b_pa, laminar_ratio) - C_pb * psi(p_a, p_exhaust, T, b_pb, laminar_ratio)
-        m_b = C_pb * psi(p_supply, p_b, T, b_pb, laminar_ratio) - C_pa * psi(p_b, p_exhaust, T, b_pa, laminar_ratio)
-        return m_a, m_b
+        m_a, m_b = ctypes.c_double(), ctypes.c_double()
+        self.c_table.laminar_ratio = laminar_ratio
+        library().valve_port_flows(ctypes.byref(self.c_table), max(-1.0, min(1.0, float(u))), p_supply, p_exhaust,
+                                   p_a, p_b, T, T, T, ctypes.byref(m_a), ctypes.byref(m_b))
+        return m_a.value, m_b.value
 
 
     # -- inversion for a desired force rate ----------------------------------

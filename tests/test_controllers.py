@@ -4,7 +4,6 @@ actuator.fmu for 2-10 m lines."""
 
 from __future__ import annotations
 
-import ctypes
 import math
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from controllers.filters import DerivativeChain, FilteredDerivative
 from controllers.mss import LineObserver, MultipleSurfaceController
 from controllers.smc import StandardModelEstimator, StandardSMC
 from controllers.tuning import default_gains, tuning_report
-from controllers.valve_table import (DEFAULT_TABLE_PATH, LIBRARY_PATH, ValveTable, command_for_conductance,
+from controllers.valve_table import (DEFAULT_TABLE_PATH, LIBRARY_PATH, command_for_conductance,
                                      default_table, library, psi)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,19 +38,6 @@ def built():
 # ---------------------------------------------------------------------------
 # helpers
 # ---------------------------------------------------------------------------
-
-
-class _CValveTable(ctypes.Structure):
-    """models/valve.h ValveTable, to call the plant's own valve functions."""
-
-    _fields_ = [("points", ctypes.c_int), ("opening", ctypes.c_double * 8), ("conductance", ctypes.c_double * 8),
-                ("critical_ratio", ctypes.c_double * 8), ("laminar_ratio", ctypes.c_double)]
-
-
-def c_table(t: ValveTable) -> _CValveTable:
-    n = len(t.opening)
-    pad = lambda a: (ctypes.c_double * 8)(*(list(a) + [a[-1]] * (8 - n)))  # noqa: E731
-    return _CValveTable(n, pad(t.opening), pad(t.conductance), pad(t.critical_ratio), 0.995)
 
 
 def fmu_loop(controller: Block, line_length: float, reference: Block, stop: float, fmu_params=None):
@@ -218,13 +204,6 @@ def test_table_inverse_is_the_inverse_of_the_forward_interpolation():
     assert t.opening_for_conductance(2 * t.max_conductance) == 1.0
     # signed command, sign from the flow direction
     assert command_for_conductance(-3e-9) == -command_for_conductance(3e-9) < 0
-    # the plant's own C inverse gives the same openings
-    lib = ctypes.CDLL(str(LIBRARY_PATH))
-    lib.valve_opening_for_conductance.restype = ctypes.c_double
-    lib.valve_opening_for_conductance.argtypes = [ctypes.POINTER(_CValveTable), ctypes.c_double]
-    ct = c_table(t)
-    for C in np.linspace(0, 1.1 * t.max_conductance, 101):
-        assert t.opening_for_conductance(C) == pytest.approx(lib.valve_opening_for_conductance(ct, C), abs=1e-14)
 
 
 def test_psi_matches_hand_computed_iso6358():
@@ -245,23 +224,24 @@ def test_psi_matches_hand_computed_iso6358():
     assert psi(1e5, 6e5, T0, b) == pytest.approx(-rho0 * 6e5, rel=1e-12)
 
 
-def test_port_flows_equal_the_plants_valve():
+def test_port_flows_equal_the_valve_fmu():
+    """The controller's table (CSV -> C struct) against the plant's valve FMU (table compiled from the same CSV)."""
+    from cosim.fmu_block import FMUBlock
+
     t = default_table()
-    lib = ctypes.CDLL(str(LIBRARY_PATH))
-    d = ctypes.c_double
-    lib.valve_port_flows.restype = None
-    lib.valve_port_flows.argtypes = [ctypes.POINTER(_CValveTable), d, d, d, d, d, d, d, d,
-                                     ctypes.POINTER(d), ctypes.POINTER(d)]
-    ct = c_table(t)
+    valve = FMUBlock("valve", ROOT / "fmus" / "build" / "valve.fmu", step_size=1e-3,
+                     outputs=["port_a.m_flow", "port_b.m_flow"])
     rng = np.random.default_rng(1)
-    for _ in range(200):
-        u = rng.uniform(-1.1, 1.1)
-        pa, pb = rng.uniform(1.2e5, 5.8e5, 2)
-        ma, mb = d(), d()
-        lib.valve_port_flows(ct, u, 6e5, 101325.0, pa, pb, 293.15, 293.15, 293.15, ctypes.byref(ma), ctypes.byref(mb))
-        a, b = t.port_flows(u, pa, pb, 6e5, 101325.0, 293.15)
-        assert a == pytest.approx(ma.value, rel=1e-12, abs=1e-18)
-        assert b == pytest.approx(mb.value, rel=1e-12, abs=1e-18)
+    try:
+        for k in range(40):
+            u = rng.uniform(-1.1, 1.1)
+            pa, pb = rng.uniform(1.2e5, 5.8e5, 2)
+            out = valve.step(k * 1e-3, {"u": u, "port_a.p": pa, "port_b.p": pb})
+            a, b = t.port_flows(u, pa, pb, 6e5, 101325.0, 293.15)
+            assert a == pytest.approx(out["port_a.m_flow"], rel=1e-12, abs=1e-18)
+            assert b == pytest.approx(out["port_b.m_flow"], rel=1e-12, abs=1e-18)
+    finally:
+        valve.terminate()
 
 
 def test_command_for_rate_inverts_the_valve_model_including_leaks():
