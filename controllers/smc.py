@@ -16,7 +16,7 @@ Force dynamics (eqs. 3-7): with F_E = F_P - P_atm A_p - M z'' - B z' (eq. 4) and
 
 where C is the signed conductance of the opened edges (the "control input u" of the paper) and psi_1, psi_2 >= 0
 are the flows per conductance of the edges a command of that sign opens (controllers.valve_table.direction_psi).
-G, per ERRATA.md: the paper prints ``M z'' + B z'``, which is not a rate of force; differentiating eq. 4 gives
+G, per ../shared/papers/ERRATA.md: the paper prints ``M z'' + B z'``, which is not a rate of force; differentiating eq. 4 gives
 ``M z''' + B z''``.  Those are the consistent terms (option ``inertia_terms = 1``), but the default leaves them
 out (``inertia_terms = 0``, G = the two volume terms only), for both controllers.  Reason, checked in
 simulation: with the load cell behind the moving mass (the plant's F_load is the environment spring), eq. 4 says

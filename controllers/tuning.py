@@ -1,7 +1,7 @@
 """One automatic gain-tuning rule for both force controllers.
 
 The paper's protocol is "gains tuned for about 0.4 s settling on a step, fixed across references" (section VI.B).
-ERRATA.md: results swing 2-5x with modest gain changes, so the rule has to be automatic, identical for both
+../shared/papers/ERRATA.md: results swing 2-5x with modest gain changes, so the rule has to be automatic, identical for both
 controllers and reported: :func:`tuning_report` returns the gains with every number they came from.
 
 1. Same closed loop on both design models.  StandardSMC on eq. 7 with eq. 12, inside the boundary layer:

@@ -101,7 +101,7 @@ def psi(p_up: float, p_down: float, T: float, critical_ratio: float,
 
     ``psi = q / C`` for flow from ``p_up`` to ``p_down`` (Pa abs) at upstream stagnation temperature ``T`` (K):
     choked ``rho0 p_up sqrt(T0/T)`` for ``p_down/p_up <= b``, the elliptic subsonic branch above, the linear
-    branch for ``p_down/p_up > laminar_ratio`` (ERRATA.md form; the paper's eq. 40 has its cases swapped).
+    branch for ``p_down/p_up > laminar_ratio`` (../shared/papers/ERRATA.md form; the paper's eq. 40 has its cases swapped).
     Negative when ``p_down > p_up`` (reverse flow).  Computed by the C function ``iso6358_mass_flow`` with C = 1.
     """
     return library().iso6358_mass_flow(1.0, critical_ratio, laminar_ratio, p_up, p_down, T, T)

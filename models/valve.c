@@ -57,7 +57,7 @@ void valve_edge(const ValveTable *t, double s, double *conductance, double *crit
     *critical_ratio = t->critical_ratio[i - 1] + w * (t->critical_ratio[i] - t->critical_ratio[i - 1]);
 }
 
-/* Flow for p_up >= p_down, ISO 6358 in the form of ERRATA.md (the paper's eq. 40 has its cases swapped):
+/* Flow for p_up >= p_down, ISO 6358 in the form of ../shared/papers/ERRATA.md (the paper's eq. 40 has its cases swapped):
  *   r = p_down/p_up <= b        : q = C rho0 p_up sqrt(T0/T)                                  (choked)
  *   b < r <= r_lin              : q = C rho0 p_up sqrt(T0/T) sqrt(1 - ((r - b)/(1 - b))^2)     (subsonic)
  *   r_lin < r <= 1              : q = q(r_lin) (1 - r)/(1 - r_lin)                             (linear)

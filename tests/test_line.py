@@ -73,7 +73,7 @@ def _peak(L, p, N):
 @pytest.mark.parametrize("L, p", CASES)
 def test_response_converges_toward_bergh_tijdeman(L, p):
     """The first resonance approaches the analytic one as N grows; the grid error falls at first order.
-    The converged model keeps a model error (isothermal, steady friction: ERRATA.md), bounded here."""
+    The converged model keeps a model error (isothermal, steady friction: ../shared/papers/ERRATA.md), bounded here."""
     peaks = {N: _peak(L, p, N) for N in (5, 10, 20, 40)}
     (f_bt, g_bt) = peaks[5][1]
     f_err = [abs(peaks[N][0][0] / f_bt - 1) for N in (5, 10, 20, 40)]

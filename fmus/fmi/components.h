@@ -39,7 +39,7 @@
       VALVE_ENFIELD_LH05_CRITICAL_RATIO, 0.01, 0.95, "Custom table: ISO 6358 critical pressure ratio b(s). Default: LH-05 table") \
     X(REAL, valve_laminar_ratio, "valve_laminar_ratio", parameter, fixed, "1", 0.995, 0.9, 0.9999,                      \
       "Pressure ratio above which the flow is linear in the pressure drop. Default: 0.995, the low end of the range "   \
-      "0.995-0.999 used in practice (ERRATA.md), which keeps the valve-side cells least stiff")                        \
+      "0.995-0.999 used in practice (../shared/papers/ERRATA.md), which keeps the valve-side cells least stiff")                        \
     X(REAL, valve_bandwidth, "valve_bandwidth", parameter, fixed, "Hz", 0.0, 0.0, 1e4,                                  \
       "Spool first-order bandwidth; 0 = no spool dynamics. Default 0: neglected in the paper (Appendix A)")
 
@@ -88,7 +88,7 @@ static inline int valve_table_from(ValveTable *t, int preset, int points, const 
       "2018, eq. 11)")                                                                           \
     X(REAL, chamber_polytropic_exponent, "chamber_polytropic_exponent", parameter, fixed, "1", 1.2, 1.0, 1.4,          \
       "Polytropic exponent for chamber_heat_model = 1. Default: 1.2, the value that matches Herzig et al.'s initial "    \
-      "stiffnesses (ERRATA.md)")                                                                                         \
+      "stiffnesses (../shared/papers/ERRATA.md)")                                                                                         \
     X(REAL, chamber_heat_conductance, "chamber_heat_conductance", parameter, fixed, "W/K", 0.15, 0.0, 100.0,           \
       "Wall heat conductance h*S for chamber_heat_model = 2. Default: estimated, h = 20 W/(m2 K) natural convection "     \
       "over the 0.0075 m2 inner surface of a 24 mm x 80 mm chamber")
@@ -103,7 +103,7 @@ static inline int valve_table_from(ValveTable *t, int preset, int points, const 
     X(REAL, cylinder_rod_diameter, "cylinder_rod_diameter", parameter, fixed, "m", 0.00635, 0.0, 0.49,                  \
       "Rod diameter. Default: estimated, the 1/4-inch rod of Airpel's 24 mm cylinders (not given in the paper)")         \
     X(REAL, cylinder_stroke, "cylinder_stroke", parameter, fixed, "m", 0.16, 1e-3, 2.0,                                  \
-      "Stroke. Default: estimated, < 4 cm was about a quarter of the stroke (ERRATA.md)")                               \
+      "Stroke. Default: estimated, < 4 cm was about a quarter of the stroke (../shared/papers/ERRATA.md)")                               \
     X(REAL, cylinder_dead_volume_a, "cylinder_dead_volume_a", parameter, fixed, "m3", 2e-6, 1e-9, 1e-2,                 \
       "Volume of chamber A at x = 0, fitting included. Default: estimated, a 1/8-inch port fitting and end-cap recess")  \
     X(REAL, cylinder_dead_volume_b, "cylinder_dead_volume_b", parameter, fixed, "m3", 2e-6, 1e-9, 1e-2,                 \
