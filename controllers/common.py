@@ -15,8 +15,8 @@ from typing import Any, Mapping
 
 from .valve_table import DEFAULT_TABLE_PATH, VALVE_DIR, ValveTable
 
-__all__ = ["KNOWN", "GAS_CONSTANT", "Plant", "plant_declaration", "plant_from_dict", "check_gain", "check_choice",
-           "plant_ports"]
+__all__ = ["KNOWN", "GAS_CONSTANT", "Plant", "plant_declaration", "plant_from_dict", "controller_setup", "check_gain",
+           "check_choice", "plant_ports"]
 
 GAS_CONSTANT = 287.05
 """Specific gas constant of dry air, J/(kg K) (models/air.h)."""
@@ -142,6 +142,17 @@ def plant_from_dict(plant: Mapping[str, Any] | None) -> Plant:
     return Plant(values=values, table=ValveTable(Path(table_path), values["valve_laminar_ratio"]), A1=A1, A2=A1 - A_rod, A_rod=A_rod, A_t=A_t,
                  V_L=A_t * values["line_length"], RT=GAS_CONSTANT * values["T_air"], M=M,
                  B=values["cylinder_viscous"] + values["env_damping"])
+
+
+def controller_setup(kind: str, plant: Mapping[str, Any] | None, gains: Mapping[str, Any] | None,
+                     sample_time: float) -> tuple[Plant, float, dict]:
+    """(validated plant, sample time in s, gains) for a controller constructor; gains None: the tuning rule's."""
+    from .tuning import default_gains
+
+    if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time) and 1e-5 <= sample_time <= 0.01):
+        raise ValueError(f"sample_time = {sample_time!r} s is outside the valid range [1e-05, 0.01] s")
+    validated = plant_from_dict(plant)
+    return validated, float(sample_time), dict(default_gains(plant, kind, sample_time) if gains is None else gains)
 
 
 def check_gain(gains: Mapping[str, Any], name: str, unit: str, lo: float, hi: float,

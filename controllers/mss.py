@@ -86,12 +86,11 @@ the paper), Tustin (controllers.filters).
 
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping
 
 from cosim.blocks import Block, Port
 
-from .common import check_choice, check_gain, plant_from_dict, plant_ports
+from .common import check_choice, check_gain, controller_setup, plant_ports
 from .filters import DerivativeChain, FilteredDerivative
 from .smc import _INPUTS
 from .valve_table import library
@@ -196,13 +195,7 @@ class MultipleSurfaceController(Block):
 
     def __init__(self, plant: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
                  sample_time: float = 1e-3):
-        from .tuning import default_gains
-
-        self.plant = plant_from_dict(plant)
-        if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time) and 1e-5 <= sample_time <= 0.01):
-            raise ValueError(f"sample_time = {sample_time!r} s is outside the valid range [1e-05, 0.01] s")
-        self.sample_time = float(sample_time)
-        g = dict(default_gains(plant, "mss", self.sample_time) if gains is None else gains)
+        self.plant, self.sample_time, g = controller_setup("mss", plant, gains, sample_time)
         self.kp1 = check_gain(g, "kp1", "1/s", 0.0, 1e4, lo_open=True)
         self.ki1 = check_gain(g, "ki1", "1/s^2", 0.0, 1e8)
         self.kp2 = check_gain(g, "kp2", "1/s", 0.0, 1e5, lo_open=True)

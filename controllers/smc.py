@@ -47,12 +47,11 @@ opening in the direction the error asks for (anti-windup), and the estimated mas
 
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping
 
 from cosim.blocks import Block, Port
 
-from .common import check_choice, check_gain, plant_from_dict, plant_ports
+from .common import check_choice, check_gain, controller_setup, plant_ports
 from .filters import DerivativeChain, FilteredDerivative
 
 
@@ -133,13 +132,7 @@ class StandardSMC(Block):
 
     def __init__(self, plant: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
                  sample_time: float = 1e-3):
-        from .tuning import default_gains
-
-        self.plant = plant_from_dict(plant)
-        if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time) and 1e-5 <= sample_time <= 0.01):
-            raise ValueError(f"sample_time = {sample_time!r} s is outside the valid range [1e-05, 0.01] s")
-        self.sample_time = float(sample_time)
-        g = dict(default_gains(plant, "smc", self.sample_time) if gains is None else gains)
+        self.plant, self.sample_time, g = controller_setup("smc", plant, gains, sample_time)
         self.lam = check_gain(g, "lambda", "1/s", 0.0, 1e4, lo_open=True)
         self.k = check_gain(g, "k", "N/s", 0.0, 1e7, lo_open=True)
         self.phi = check_gain(g, "phi", "N", 0.0, 1e4, lo_open=True)
