@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from .clib import CylinderGeometry
 from .valve_table import DEFAULT_TABLE_PATH, VALVE_DIR, ValveTable
 
 __all__ = ["KNOWN", "GAS_CONSTANT", "Plant", "plant_declaration", "plant_from_dict", "controller_setup", "check_gain",
@@ -66,16 +67,14 @@ class Plant:
     RT: float  # J/kg
     M: float  # kg, mass ahead of the load cell (eq. 4)
     B: float  # N s/m, damping ahead of the load cell (eq. 4)
+    geometry: CylinderGeometry  # the plant's own geometry function (models/cylinder.c)
 
     def __getitem__(self, key: str) -> float:
         return self.values[key]
 
     def chamber_volumes(self, x: float) -> tuple[float, float]:
         """Cylinder chamber volumes V_p1, V_p2 (m3) at piston position x (m), clipped to the stroke."""
-        v = self.values
-        x = min(max(x, 0.0), v["cylinder_stroke"])
-        return (v["cylinder_dead_volume_a"] + self.A1 * x,
-                v["cylinder_dead_volume_b"] + self.A2 * (v["cylinder_stroke"] - x))
+        return self.geometry.volumes(x)
 
     def valve_force_limits(self) -> tuple[float, float]:
         """Range of the valve force F_V = P_v1 A1 - P_v2 A2 (N) the supply and exhaust can produce."""
@@ -136,12 +135,13 @@ def plant_from_dict(plant: Mapping[str, Any] | None) -> Plant:
     M = values["piston_mass"] + values["env_mass"]
     if M <= 0:
         raise ValueError(f"plant parameter piston_mass + env_mass = {M!r} kg is outside the valid range (0, 1100] kg")
-    A1 = 0.25 * math.pi * values["cylinder_bore"] ** 2
-    A_rod = 0.25 * math.pi * values["cylinder_rod_diameter"] ** 2
+    geometry = CylinderGeometry(values["cylinder_bore"], values["cylinder_rod_diameter"], values["cylinder_stroke"],
+                                values["cylinder_dead_volume_a"], values["cylinder_dead_volume_b"])
     A_t = 0.25 * math.pi * values["line_diameter"] ** 2
-    return Plant(values=values, table=ValveTable(Path(table_path), values["valve_laminar_ratio"]), A1=A1, A2=A1 - A_rod, A_rod=A_rod, A_t=A_t,
+    return Plant(values=values, table=ValveTable(Path(table_path), values["valve_laminar_ratio"]),
+                 A1=geometry.area_a, A2=geometry.area_b, A_rod=geometry.area_rod, A_t=A_t,
                  V_L=A_t * values["line_length"], RT=GAS_CONSTANT * values["T_air"], M=M,
-                 B=values["cylinder_viscous"] + values["env_damping"])
+                 B=values["cylinder_viscous"] + values["env_damping"], geometry=geometry)
 
 
 def controller_setup(kind: str, plant: Mapping[str, Any] | None, gains: Mapping[str, Any] | None,

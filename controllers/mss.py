@@ -93,7 +93,7 @@ from cosim.blocks import Block, Port
 from .common import check_choice, check_gain, controller_setup, plant_ports
 from .filters import DerivativeChain, FilteredDerivative
 from .smc import _INPUTS
-from .valve_table import library
+from .clib import library
 
 __all__ = ["MultipleSurfaceController", "LineObserver"]
 

@@ -5,8 +5,9 @@ Python source.  Columns: edge opening ``s`` (``|u|`` on the edges opened by the 
 dm3/(s bar) and critical pressure ratio ``b``; row 1 is the null leakage (every edge, opened or not, has at least
 that conductance), rows 1-2 span the centre dead band.
 
-The flow per unit conductance ``psi`` is not written again in Python: it calls ``iso6358_mass_flow`` of the C
-physics library ``fmus/build/libpneumatic.so`` with ``C = 1``.  That function is linear in ``C`` (the conductance
+Nothing of the valve is written again in Python: interpolation, inverse and port flows are the plant's
+``valve_edge``, ``valve_opening_for_conductance`` and ``valve_port_flows`` on models/valve.h's struct, and the flow
+per unit conductance ``psi`` is ``iso6358_mass_flow`` with ``C = 1`` (controllers.clib).  That function is linear in ``C`` (the conductance
 only scales the ISO 6358 formula), so ``C * psi(...)`` is exactly the flow the plant's valve computes.
 
 Units are SI throughout: conductance m3/(s Pa), pressures Pa absolute, temperatures K, flows kg/s.
@@ -20,79 +21,28 @@ from pathlib import Path
 
 import numpy as np
 
+from .clib import VALVE_TABLE_MAX, CValveTable, library
+
 __all__ = [
     "REPO_ROOT",
     "VALVE_DIR",
     "DEFAULT_TABLE_PATH",
-    "LIBRARY_PATH",
     "DM3_PER_S_BAR",
     "ValveTable",
     "default_table",
     "command_for_conductance",
     "psi",
-    "library",
 ]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 VALVE_DIR = REPO_ROOT / "models" / "valves"
 DEFAULT_TABLE_PATH = VALVE_DIR / "enfield_lh05.csv"
-LIBRARY_PATH = REPO_ROOT / "fmus" / "build" / "libpneumatic.so"
 
 DM3_PER_S_BAR = 1e-8
 """1 dm3/(s bar) = 1e-3 m3 / (s 1e5 Pa) = 1e-8 m3/(s Pa)."""
 
 DEFAULT_LAMINAR_RATIO = 0.995
 """Pressure ratio above which the plant's valve flow is linear in the drop (FMU parameter valve_laminar_ratio)."""
-
-
-# ---------------------------------------------------------------------------
-# the C physics library
-# ---------------------------------------------------------------------------
-
-VALVE_TABLE_MAX = 8
-"""Rows of models/valve.h's ValveTable."""
-
-
-class CValveTable(ctypes.Structure):
-    """models/valve.h ValveTable: the table as the plant's valve functions read it."""
-
-    _fields_ = [("points", ctypes.c_int), ("opening", ctypes.c_double * VALVE_TABLE_MAX),
-                ("conductance", ctypes.c_double * VALVE_TABLE_MAX),
-                ("critical_ratio", ctypes.c_double * VALVE_TABLE_MAX), ("laminar_ratio", ctypes.c_double)]
-
-
-_LIB: ctypes.CDLL | None = None
-
-
-def library() -> ctypes.CDLL:
-    """The C physics library (loaded once), with the prototypes the controllers use.
-
-    Raises FileNotFoundError telling to run ``make fmus`` when it has not been built.
-    """
-    global _LIB
-    if _LIB is None:
-        if not LIBRARY_PATH.is_file():
-            raise FileNotFoundError(
-                f"{LIBRARY_PATH} not found: the controllers call the C valve and line equations from it. "
-                f"Build it with `make fmus` in {REPO_ROOT}"
-            )
-        lib = ctypes.CDLL(str(LIBRARY_PATH))
-        d = ctypes.c_double
-        lib.iso6358_mass_flow.restype = d
-        lib.iso6358_mass_flow.argtypes = [d, d, d, d, d, d, d]
-        lib.line_friction_coefficient.restype = d
-        lib.line_friction_coefficient.argtypes = [ctypes.c_int, d, d, d, d]
-        table, pd_ = ctypes.POINTER(CValveTable), ctypes.POINTER(d)
-        lib.valve_table_check.restype = ctypes.c_int
-        lib.valve_table_check.argtypes = [table, ctypes.c_char_p, ctypes.c_size_t]
-        lib.valve_edge.restype = None
-        lib.valve_edge.argtypes = [table, d, pd_, pd_]
-        lib.valve_opening_for_conductance.restype = d
-        lib.valve_opening_for_conductance.argtypes = [table, d]
-        lib.valve_port_flows.restype = None
-        lib.valve_port_flows.argtypes = [table, d, d, d, d, d, d, d, d, pd_, pd_]
-        _LIB = lib
-    return _LIB
 
 
 def psi(p_up: float, p_down: float, T: float, critical_ratio: float,

@@ -17,7 +17,8 @@ from controllers.filters import DerivativeChain, FilteredDerivative
 from controllers.mss import LineObserver, MultipleSurfaceController
 from controllers.smc import StandardModelEstimator, StandardSMC
 from controllers.tuning import default_gains, tuning_report
-from controllers.valve_table import (DEFAULT_TABLE_PATH, LIBRARY_PATH, command_for_conductance,
+from controllers.clib import LIBRARY_PATH
+from controllers.valve_table import (DEFAULT_TABLE_PATH, command_for_conductance,
                                      default_table, library, psi)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -259,7 +260,7 @@ def test_command_for_rate_inverts_the_valve_model_including_leaks():
 
 
 def test_missing_library_message(monkeypatch):
-    import controllers.valve_table as vt
+    import controllers.clib as vt
 
     monkeypatch.setattr(vt, "_LIB", None)
     monkeypatch.setattr(vt, "LIBRARY_PATH", ROOT / "fmus" / "build" / "no-such-lib.so")
