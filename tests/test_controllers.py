@@ -493,3 +493,20 @@ def test_closed_loop_stable_on_long_lines(cls, line_length, start):
     for side in ("a", "b"):
         est = df[f"ctrl.p_chamber_{side}_est"].to_numpy()
         assert np.all((est > 5e4) & (est < 6.5e5))
+
+
+def test_cylinder_geometry_equals_the_cylinder_fmu():
+    """The ctypes mirror of models/cylinder.h gives the FMU's chamber volumes (catches a struct layout drift)."""
+    from cosim.fmu_block import FMUBlock
+
+    p = plant_from_dict({"cylinder_dead_volume_a": 3e-6, "cylinder_dead_volume_b": 5e-6})
+    cyl = FMUBlock("cyl", ROOT / "fmus" / "build" / "cylinder.fmu", step_size=1e-3,
+                   parameters={"cylinder_dead_volume_a": 3e-6, "cylinder_dead_volume_b": 5e-6, "x_initial": 0.05},
+                   outputs=["chamber_a.V", "chamber_b.V"])
+    try:
+        out = cyl.initial_outputs()
+    finally:
+        cyl.terminate()
+    v_a, v_b = p.chamber_volumes(0.05)
+    assert v_a == pytest.approx(out["chamber_a.V"], rel=1e-14) and v_b == pytest.approx(out["chamber_b.V"], rel=1e-14)
+    assert p.A1 - p.A2 == pytest.approx(p.A_rod, rel=1e-12)
