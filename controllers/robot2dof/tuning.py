@@ -5,7 +5,7 @@ The fixed gains are the paper's (section 7): C3 = C7 = 150 1/s, C4 = C8 = 200 1/
 impedance controller's inner loops use the same numbers (force PI 150 1/s, 1500 1/s^2; stiffness 200 1/s), so
 that the two controllers differ in their outer law only. The position gains C1, C2, C5, C6 are not tuned here: the
 C step computes them every sample from the reference's K_clx, K_cly (eq. 67) and B_cl1, B_cl2 (eq. 63) at the
-measured pose; :func:`joint_gains` is the same computation for a given pose (tests, reports, feasibility).
+measured pose; :func:`joint_gains` is the same C computation (eq. 63) for given numbers.
 """
 
 from __future__ import annotations
@@ -13,11 +13,9 @@ from __future__ import annotations
 import ctypes
 from typing import Any, Mapping
 
-import numpy as np
-
 from .native import library
 
-__all__ = ["BACKSTEPPING_GAINS", "IMPEDANCE_GAINS", "default_gains", "joint_gains", "closed_loop_bounds"]
+__all__ = ["BACKSTEPPING_GAINS", "IMPEDANCE_GAINS", "default_gains", "joint_gains"]
 
 # name: (low, high, unit); a gain given as a list checks each entry
 BACKSTEPPING_GAINS = {
@@ -51,15 +49,3 @@ def joint_gains(stiffness: float, damping: float, inertia: float) -> tuple[float
     a, b = ctypes.c_double(), ctypes.c_double()
     clipped = library().robot_joint_gains(stiffness, damping, inertia, ctypes.byref(a), ctypes.byref(b))
     return a.value, b.value, bool(clipped)
-
-
-def closed_loop_bounds(pose, stiffness_cl, mass: float, d6: float) -> dict[str, np.ndarray]:
-    """The joint stiffness of eq. 67, the control model's joint inertias and the bounds of eq. 64 at ``pose``
-    (controllers.robot2dof.kinematics.Pose) for Cartesian stiffness (K_x, K_y) in N/m:
-    {"stiffness": [K_cl1, K_cl2], "inertia": [m1, M], "min_damping": [B_cl1, B_cl2]} (N/m, kg, N s/m).
-    A pair (K_cl, B_cl) is feasible when K_cl > m and B_cl >= min_damping."""
-    J = pose.jacobian
-    K = np.asarray(stiffness_cl, dtype=float)
-    Kq = np.array([K[0] * J[0, 0] ** 2 + K[1] * J[1, 0] ** 2, K[0] * J[0, 1] ** 2 + K[1] * J[1, 1] ** 2])
-    m = np.array([mass * pose.r2 ** 2 / (d6 ** 2 * np.cos(pose.theta5)), mass])
-    return {"stiffness": Kq, "inertia": m, "min_damping": 2.0 * np.sqrt(np.maximum(m * (Kq - m), 0.0))}
