@@ -84,15 +84,23 @@ static inline void valve_table_from(ValveTable *t, int preset, int points, const
       "Length of each transmission line. Default: the 10 m setup of Turkseven & Ueda (2017)")                           \
     X(REAL, P##_diameter, #P "_diameter", parameter, fixed, "m", 0.004, 1e-4, 0.05,                                      \
       "Inner diameter of the lines. Default: 4 mm, Turkseven & Ueda (2017) section VI.A")                               \
-    X(INTEGER, P##_segments, #P "_segments", parameter, fixed, "1", 20, 1, LINE_MAX_SEGMENTS,                            \
-      "Finite-volume cells per line. Default: 20, converged within a few % in resonance frequency up to 10 m (tests)")   \
+    X(INTEGER, P##_segments, #P "_segments", parameter, fixed, "1", 24, 1, LINE_MAX_SEGMENTS,                            \
+      "Pressure nodes (and flow faces) per line, vertex-centred: node 0 at the inlet. Default: 24, the smallest N "      \
+      "tried that meets every Bergh-Tijdeman target on the 360 cases of python -m cosim freqresp --grid (20: 358, "    \
+      "README)")                                                                                                         \
+    X(INTEGER, P##_model, #P "_model", parameter, fixed, "1", 1, 0, 1,                                                   \
+      "Line physics: 1 unsteady (frequency-dependent) wall friction, Zielke / Vardy-Brown, and wall heat transfer "      \
+      "(default: matches Bergh-Tijdeman within a few %), 0 steady friction and isothermal air (the model before "       \
+      "issue 6: far less damped line modes)")                                                                            \
     X(INTEGER, P##_friction, #P "_friction", parameter, fixed, "1", 0, 0, 2,                                             \
-      "Wall friction: 0 Hagen-Poiseuille / Blasius blended over Re 2300-4000, 1 Turkseven & Ueda eq. (16) (laminar + "   \
-      "turbulent added), 2 laminar only")
+      "Steady wall friction law: 0 Hagen-Poiseuille / Blasius blended over Re 2300-4000, 1 Turkseven & Ueda eq. (16) "   \
+      "(laminar + turbulent added), 2 laminar only. With " #P "_model = 1 the unsteady part follows Vardy-Brown in the " \
+      "turbulent range of laws 0 and 1")
 
 #define LINE_PARAMS_FROM(v, P)                                                                                          \
     ((LineParams){.length = (v)->P##_length, .diameter = (v)->P##_diameter, .temperature = (v)->T_air,                \
-                  .viscosity = (v)->air_viscosity, .segments = (v)->P##_segments, .friction = (v)->P##_friction})
+                  .viscosity = (v)->air_viscosity, .segments = (v)->P##_segments, .friction = (v)->P##_friction,        \
+                  .model = (v)->P##_model})
 
 #define CHAMBER_PARAMETERS(X, A, P)                                                                                       \
     X(INTEGER, P##_heat_model, #P "_heat_model", parameter, fixed, "1", 0, 0, 2,                                         \

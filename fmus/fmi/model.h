@@ -29,7 +29,8 @@
  *       number of states, a SIZED block rows x (value of a structural parameter), row by row. Default: one FIXED
  *       block "x" of MODEL_STATES. The core checks that the model's nx equals the declared count.
  *   #define MODEL_CONTRACT "actuator"   the plant contract (fmus/contracts/<name>.csv) the FMU implements
- *   #define MODEL_HAS_STIFF_PART        the model provides model_stiff_* (below) for the solver's stiff method
+ *   #define MODEL_HAS_STIFF_PART        the model provides model_stiff_* (below) for the solver's stiff method;
+ *   #define MODEL_STIFF_SIZE n          with it: doubles of inst->stiff_operator, where model_stiff_freeze keeps L
  *   #define MODEL_HAS_DO_STEP           a step model: Co-Simulation only, no states and no solver; the model
  *                                       implements model_do_step (e.g. an adapter to hardware)
  *   #define MODEL_HAS_TERMINATE         the model implements model_terminate (release what configure took)
@@ -115,6 +116,9 @@ struct ModelInstance {
     size_t capacity;                /* length of x, dx, nominal; the solver workspace holds this many states */
     double *x, *dx, *nominal, *work;
     Solver solver;
+#ifdef MODEL_HAS_STIFF_PART
+    double stiff_operator[MODEL_STIFF_SIZE]; /* the model's frozen stiff operator (model_stiff_freeze writes it) */
+#endif
 };
 
 /* --- implemented by each model (model.c) --- */

@@ -27,7 +27,7 @@ static const Unit units[] = {
     {"kg/s", 1, 0, -1, 0},    {"K", 0, 0, 0, 1},         {"K/s", 0, 0, -1, 1},     {"N", 1, 1, -2, 0},
     {"N/m", 1, 0, -2, 0},     {"N.s/m", 1, 0, -1, 0},    {"Pa.s", 1, -1, -1, 0},   {"W/K", 1, 2, -3, -1},
     {"Hz", 0, 0, -1, 0},      {"m3/(s.Pa)", -1, 4, 1, 0}, {"Pa/s", 1, -1, -3, 0},  {"kg/s2", 1, 0, -2, 0},
-    {"m/s2", 0, 1, -2, 0},
+    {"m/s2", 0, 1, -2, 0},    {"J", 1, 2, -2, 0},        {"W", 1, 2, -3, 0},
 };
 #define N_UNITS (sizeof units / sizeof units[0])
 static const char *const causality_names[] = {"parameter", "input", "output", "local"};
