@@ -15,12 +15,18 @@ CORE_SOURCES := fmus/fmi/instance.c fmus/fmi/values.c fmus/fmi/fmustate.c fmus/f
 FMU_INPUTS = $(CORE_SOURCES) fmus/fmi/modeldescription.c $(MODEL_SOURCES) $(MODEL_HEADERS) $(BUILD)/valve_tables.h
 TEST_FMUS := stepper
 
-.PHONY: all setup fmus test-fmus test bench demo refs clean
+.PHONY: all setup browser fmus test-fmus test bench demo refs clean
 .DELETE_ON_ERROR:
 
 all: fmus
 
 setup: $(VENV)/.installed
+
+# Headless Chromium for the study-report tests (Debian's package; CI runs as root on Debian). Installed only when
+# missing; CHROMIUM=/path overrides.
+browser:
+	@command -v $${CHROMIUM:-chromium} >/dev/null 2>&1 || \
+	  (DEBIAN_FRONTEND=noninteractive apt-get -qq update && DEBIAN_FRONTEND=noninteractive apt-get -qq install -y chromium >/dev/null)
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -123,7 +129,7 @@ $(BUILD)/test_protocol: hardware/tests/test_protocol.c hardware/protocol.c hardw
 	@mkdir -p $(BUILD)
 	$(CC) $(RIG_FLAGS) hardware/tests/test_protocol.c hardware/protocol.c -o $@
 
-test: setup fmus test-fmus
+test: setup browser fmus test-fmus
 	$(PY) -m pytest -q
 
 bench: setup fmus
