@@ -10,11 +10,13 @@
 #define MODEL_DESCRIPTION                                                                                       \
     "Pneumatic cylinder at the end of two long transmission lines, driven by a 4-way proportional valve and "   \
     "pushing a spring-mass environment (Turkseven & Ueda 2017). Pressures absolute."
-#define MODEL_STATES (4 * LINE_MAX_SEGMENTS + 2 * CHAMBER_STATES + CYLINDER_LOAD_STATES + VALVE_SPOOL_STATES)
+#define MODEL_STATES (2 * LINE_STATES_PER_SEGMENT_MAX * LINE_MAX_SEGMENTS + 2 * CHAMBER_STATES + CYLINDER_LOAD_STATES + VALVE_SPOOL_STATES)
+#define MODEL_HAS_STIFF_PART
+#define MODEL_STIFF_SIZE (2 * 4 * LINE_MAX_SEGMENTS)
 #define MODEL_STRUCTURAL_PARAMETERS(S) S(line_a_segments) S(line_b_segments)
 #define MODEL_STATE_BLOCKS(FIXED, SIZED)                                                                          \
-    SIZED("line_a.x", 2, line_a_segments, "line A: N cell air masses (kg), then the N face mass flows (kg/s)")  \
-    SIZED("line_b.x", 2, line_b_segments, "line B: N cell air masses (kg), then the N face mass flows (kg/s)")  \
+    SIZED("line_a.x", LINE_STATES_PER_SEGMENT_MAX, line_a_segments, "line A: the line states of line.h")  \
+    SIZED("line_b.x", LINE_STATES_PER_SEGMENT_MAX, line_b_segments, "line B: the line states of line.h")  \
     FIXED("chamber_a.x", CHAMBER_STATES, "chamber A: pressure (Pa), temperature (K)")                          \
     FIXED("chamber_b.x", CHAMBER_STATES, "chamber B: pressure (Pa), temperature (K)")                          \
     FIXED("cylinder.x", CYLINDER_LOAD_STATES, "rod position (m), velocity (m/s), LuGre bristle deflection (m)") \
