@@ -1,7 +1,8 @@
-"""Command line: ``python -m cosim {freqresp,bench,run,refs,demo} ...`` (``--help`` on each)."""
+"""Command line: ``python -m cosim {freqresp,bench,run,refs,demo,study} ...`` (``--help`` on each)."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
@@ -179,6 +180,17 @@ def demo(args) -> int:
     return d.main(args.out, jobs=args.jobs, overrides=args.set or [])
 
 
+STUDIES = {
+    "herzig": ("cosim.study_herzig", "Herzig et al. 2018: the 2-DOF robot's Table 4, damping and tracking claims"),
+}
+"""``python -m cosim study NAME``: NAME -> (module with add_arguments(parser) and main(args), help). One line per
+study; a study module imports only the standard library at the top (the parser imports it)."""
+
+
+def study(args) -> int:
+    return importlib.import_module(STUDIES[args.study][0]).main(args)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -232,6 +244,13 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=_jobs, default=None, help="parallel runs, >= 1 (default: min(4, CPUs))")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override applied to every run")
     p.set_defaults(func=demo)
+
+    p = sub.add_parser("study", help="reproduce a paper's claims: DIR/report.html with a verdict per claim")
+    studies = p.add_subparsers(dest="study", required=True)
+    for name, (module, text) in STUDIES.items():
+        q = studies.add_parser(name, help=text, description=text)
+        importlib.import_module(module).add_arguments(q)
+        q.set_defaults(func=study)
 
     args = parser.parse_args(argv)
     try:

@@ -159,6 +159,12 @@ def _nan_to_none(d: Mapping[str, Any]) -> dict[str, Any]:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
+SETTLING_BAND = 0.05
+"""The settling band of :func:`disturbance_metrics`, a fraction of the displacement: 5 %, wider than the 2 % of a
+step response because the friction leaves the robot hunting by up to 0.2 mm (0.6 % of its smallest 16.6 mm
+displacement of Table 4, both ways) and a 2 % band would time that hunting instead of the closed-loop poles."""
+
+
 def disturbance_metrics(t, force: Mapping[str, float], displaced: Mapping[str, Any], load_time: float,
                         before: float = 0.5, after: float = 1.0) -> tuple[dict[str, float | None], dict[str, str]]:
     """The stiffness a plant shows under a load held from ``load_time`` to the end of the trace: (values, units).
@@ -168,7 +174,9 @@ def disturbance_metrics(t, force: Mapping[str, float], displaced: Mapping[str, A
     mean over the last ``after`` s (1 s: whole periods of any slow hunting the friction leaves); ``displacement_<axis>``
     is their difference, ``stiffness_<axis>`` = force / displacement (None where the component is zero: Table 4 of
     Herzig et al. reports only the loaded axes), ``steady_<axis>`` the change of the 0.5 s means over the last
-    second (how steady the end was), ``unloaded_<axis>`` the unloaded value."""
+    second (how steady the end was), ``unloaded_<axis>`` the unloaded value, ``settling_<axis>`` the time (s) from
+    the load after which the output stays within ``SETTLING_BAND`` of the displacement around its loaded value
+    (:func:`settling_time`; None where the component is zero or it has not settled)."""
     t = np.asarray(t, float)
     eps = 1e-9
     if t[0] > load_time - before + eps or t[-1] - load_time < after + 0.5:
@@ -187,8 +195,12 @@ def disturbance_metrics(t, force: Mapping[str, float], displaced: Mapping[str, A
         out[f"stiffness_{axis}"] = float(F / d) if abs(F) > 1e-9 * scale and d != 0 else None
         out[f"steady_{axis}"] = float(y[later].mean() - y[late].mean())
         out[f"unloaded_{axis}"] = float(y[unloaded].mean())
+        settling = None
+        if out[f"stiffness_{axis}"] is not None:
+            settling = settling_time(t, y, load_time, y[unloaded].mean(), y[loaded].mean(), SETTLING_BAND)
+        out[f"settling_{axis}"] = None if settling is None or math.isnan(settling) else settling
         units.update({f"displacement_{axis}": "m", f"stiffness_{axis}": "N/m", f"steady_{axis}": "m",
-                      f"unloaded_{axis}": "m"})
+                      f"unloaded_{axis}": "m", f"settling_{axis}": "s"})
     return out, units
 
 

@@ -2,7 +2,6 @@
 reference (0.35, -0.005) m, K_pneu = (6000, 3000) N/m, B_cl = (250, 500) N s/m, one 50 N load per axis applied
 from rest and held; the Cartesian closed-loop stiffness is the force over the steady displacement."""
 import functools
-import math
 
 import pytest
 
@@ -11,14 +10,13 @@ from controllers.robot2dof.impedance import ImpedanceController
 from controllers.robot2dof.loop import disturbance_metrics, rest_pressures, run_loop
 from controllers.robot2dof.references import RobotReference
 from cosim.disturbance import PlanarLoad
+from cosim.study_herzig import DIRECTIONS, PAPER_TABLE4
 
 POSE, STIFFNESS_PNEU, DAMPING = (0.35, -0.005), (6000.0, 3000.0), (250.0, 500.0)
 LOAD_TIME, DURATION = 1.0, 6.0  # s: from rest, then 5 s under the load (the slowest pole, ~3 1/s, has settled)
-DIRECTIONS = {"up": (90.0, 50.0), "left": (180.0, 50.0), "diagonal": (135.0, 50.0 * math.sqrt(2))}  # (-50, +50) N
 # Table 4, backstepping: {direction: {K_cl: (K_clxm, K_clym)}}, N/m; None where the paper reports no value
-TABLE4 = {"up": {1500: (None, 1511), 2250: (None, 2243), 3000: (None, 3001)},
-          "left": {1500: (1515, None), 2250: (2273, None), 3000: (3012, None)},
-          "diagonal": {1500: (1524, 1361), 2250: (2262, 2115), 3000: (3049, 2857)}}
+TABLE4 = {d: {K: tuple(axes.get(a, (None, None))[1] for a in "xy") for K, axes in PAPER_TABLE4["backstepping", d].items()}
+          for d in DIRECTIONS}
 
 
 @functools.lru_cache(maxsize=None)
