@@ -209,6 +209,16 @@ def main(segments=(2, 10, 20, 40, 64), repeats: int = 3) -> None:
         r = min((time_closed_loop(kind) for _ in range(repeats)), key=lambda r: r["wall_s"])
         print(f"{kind:>10} {r['wall_s']:>9.3f} {r['realtime_factor']:>12.0f} {r['fmu_s']:>8.3f} {r['python_s']:>11.3f} "
               f"{r['master_s']:>11.3f} {r['master_us_per_block_step']:>14.2f}")
+    robot_bench(repeats)
+
+
+def robot_bench(repeats: int = 3) -> None:
+    """The 2-DOF robot's lines: each controller's closed loop (target >= 20x real time) and the section 7.2 study
+    of cosim.study_herzig, 36 cases on 2 workers (target <= 60 s)."""
+    import tempfile
+
+    from .study_herzig import run_disturbance
+
     print()
     print("2-DOF robot (scenarios/herzig_disturbance.toml), 10 s at 1 kHz, 50 N load held (target >= 20x real time)")
     print(f"{'controller':>12} {'wall (s)':>9} {'x real time':>12} {'FMU (s)':>8} {'Python (s)':>11} {'master (s)':>11}")
@@ -216,3 +226,9 @@ def main(segments=(2, 10, 20, 40, 64), repeats: int = 3) -> None:
         r = min((time_robot(kind) for _ in range(repeats)), key=lambda r: r["wall_s"])
         print(f"{kind:>12} {r['wall_s']:>9.3f} {r['realtime_factor']:>12.0f} {r['fmu_s']:>8.3f} {r['python_s']:>11.3f} "
               f"{r['master_s']:>11.3f}")
+    with tempfile.TemporaryDirectory(prefix="herzig-bench-") as out:
+        start = time.perf_counter()
+        df = run_disturbance(Path(out), workers=2)
+        wall = time.perf_counter() - start
+    print(f"Herzig section 7.2 study: {len(df)} cases x 6 s on 2 workers, {wall:.1f} s wall "
+          f"({(df['status'] == 'ok').sum()} ok; target <= 60 s)")

@@ -144,8 +144,16 @@ def run_disturbance(out: Path, workers: int | None, stiffnesses=STIFFNESSES):
     return df
 
 
+GRAVITY_VARIANT = "backstepping + G2"
+"""The backstepping law with the option gravity_joint2 (controllers/robot2dof/backstepping.py: the joint-2 gravity
+that eq. 27 leaves out), run beside the paper's law in the tracking studies."""
+
+
 def run_tracking(out: Path, workers: int | None, quick: bool):
-    """Sections 7.1 and 8.1, both controllers: {task name: (table with rms_* columns, the task)}."""
+    """Sections 7.1 and 8.1, both controllers and :data:`GRAVITY_VARIANT`: {task name: (table with rms_* columns,
+    the task, the RMS window)}."""
+    import pandas as pd
+
     from controllers.robot2dof.loop import tracking_metrics
     from controllers.robot2dof.references import task_reference
 
@@ -154,10 +162,16 @@ def run_tracking(out: Path, workers: int | None, quick: bool):
     results = {}
     for name in ("wave", "circle"):
         overrides, task = _tracking_overrides(name, quick)
-        sweep = _write_sweep(out / name / "sweep.toml", overrides, {"controller.kind": list(CONTROLLERS)})
-        df = run_sweep(sweep, out / name, workers=workers, traces=True)
-        df["controller"] = df["controller.kind"]
-        df["trace"] = [str(out / name / c / "trace.csv") for c in df["case"]]
+        frames = []
+        for tag, extra, grid in (("", {}, {"controller.kind": list(CONTROLLERS)}),
+                                 ("_g2", {"controller": {**task, "kind": "backstepping"}},
+                                  {"controller.gains.gravity_joint2": [1.0]})):
+            sweep = _write_sweep(out / f"{name}{tag}" / "sweep.toml", {**overrides, **extra}, grid)
+            df = run_sweep(sweep, out / f"{name}{tag}", workers=workers, traces=True)
+            df["controller"] = df["controller.kind"] if not tag else GRAVITY_VARIANT
+            df["trace"] = [str(out / f"{name}{tag}" / c / "trace.csv") for c in df["case"]]
+            frames.append(df)
+        df = pd.concat(frames, ignore_index=True)
         rms = [tracking_metrics(read_csv(p), task_reference(task), tuple(overrides["window"])) if s == "ok" else {}
                for p, s in zip(df["trace"], df["status"])]
         for key in ("rms_x", "rms_y", "rms_position", "rms_stiffness_pneu1", "rms_stiffness_pneu2"):
@@ -246,12 +260,21 @@ def verdicts(t4, damp, track):
     unchanged = bool(np.nanmax(np.abs(change)) < 100 * STIFFNESS_UNCHANGED) if change.size else None
     slower = bool(np.nanmin(ratio) > 1.0) if ratio.size and not np.isnan(ratio).all() else None
     holds2 = None if unchanged is None or slower is None or np.isnan(ratio).any() else (unchanged and slower)
+    shorter = damp[damp["settling ratio"] <= 1.0]
+    exceptions = "; ".join(f"{r['controller']} {r['load']} {r['axis']} at {r['K_cl (N/m)']:g} N/m: "
+                           f"{r['settling, B_cl (s)']:.2f} -> {r['settling, 2 B_cl (s)']:.2f} s"
+                           for _, r in shorter.iterrows())
     v2 = Verdict(f"(2) Doubling B_cl leaves K_cl unchanged (< {100 * STIFFNESS_UNCHANGED:g} %) and lengthens the "
                  "settling.", holds2,
                  f"Over {len(damp)} loaded axes (both controllers, three loads, K_cl as in Table 4): stiffness changes "
-                 f"{np.nanmin(change):+.2f} to {np.nanmax(change):+.2f} %; settling time into the 5 % band "
-                 f"{np.nanmin(ratio):.2f} to {np.nanmax(ratio):.2f} times longer with 2 B_cl"
-                 + ("" if not np.isnan(ratio).any() else " (some case did not settle)") + ".")
+                 f"{np.nanmin(change):+.2f} to {np.nanmax(change):+.2f} % (unchanged: "
+                 f"{'yes' if unchanged else 'no'}); settling time into the 5 % band {np.nanmin(ratio):.2f} to "
+                 f"{np.nanmax(ratio):.2f} times as long with 2 B_cl, longer in {int((ratio > 1.0).sum())} of "
+                 f"{len(ratio)}"
+                 + ("" if not np.isnan(ratio).any() else " (some case did not settle)")
+                 + (f". Shorter: {exceptions} — with B_cl the backstepping's fast joint pole B_cl/m (250 1/s on "
+                    "cylinder 2) is above its force loop (C3 = 150 1/s), presumably why the displacement overshoots the 5 % "
+                    "band and returns (figure, left load); with 2 B_cl it does not overshoot" if len(shorter) else "") + ".")
     parts, better = [], []
     for task, g in track.groupby("task", sort=False):
         row = {kind: g[g["controller"] == kind] for kind in CONTROLLERS}
@@ -262,8 +285,13 @@ def verdicts(t4, damp, track):
             parts.append(f"{task}: RMS position error {bs[0]:.2f} mm (x {bs[1]:.2f}, y {bs[2]:.2f}) with "
                          f"backstepping vs {imp[0]:.2f} mm (x {imp[1]:.2f}, y {imp[2]:.2f}) with impedance")
     holds3 = None if not better or None in better else all(better)
+    g2 = track[track["controller"] == GRAVITY_VARIANT]
+    note = "; ".join(f"{r['task']}: {r['RMS position (mm)']:.2f} mm (x {r['RMS x (mm)']:.2f}, y {r['RMS y (mm)']:.2f})"
+                     for _, r in g2.iterrows())
     v3 = Verdict("(3) The backstepping controller tracks better than the linear impedance controller.", holds3,
-                 "; ".join(parts) + ".")
+                 "; ".join(parts) + ". The paper's control model of cylinder 2 (eq. 27) has no gravity, but "
+                 "gravity loads joint 2 on this linkage (-1.95 N at (0.3, -0.03) m), so its law holds x off by "
+                 f"G2/K_cl; with that term added (option gravity_joint2) the backstepping's RMS is {note}.")
     return [v1, v2, v3]
 
 
@@ -273,34 +301,39 @@ def _plots(out: Path, dist, results) -> dict[str, Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     from controllers.robot2dof.references import task_reference
 
     from .trace_csv import read_csv
 
     figs = {}
-    # Fig. 9(b) analogue: the displacement under the upward load
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-    for ax, kind in zip(axes, CONTROLLERS):
-        sel = dist[(dist["controller"] == kind) & (dist["direction"] == "up")]
-        for _, r in sel.iterrows():
-            tr = read_csv(r["trace"])
-            y = tr["plant.y_c"].to_numpy()
-            ax.plot(tr.index, 1e3 * (y - y[tr.index < 1.0][-1]), ls="--" if r["doubled"] else "-",
-                    label=f"K_cl {r['stiffness']:g} N/m, {'2 B_cl' if r['doubled'] else 'B_cl'}")
-        ax.set_title(f"{kind}: 50 N up from t = 1 s")
+    # Fig. 9(b) analogue: the displacement under the upward (y) and the leftward (x) load
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    for row, (direction, axis) in enumerate((("up", "y"), ("left", "x"))):
+        for ax, kind in zip(axes[row], CONTROLLERS):
+            sel = dist[(dist["controller"] == kind) & (dist["direction"] == direction)]
+            for _, r in sel.iterrows():
+                tr = read_csv(r["trace"])
+                y = tr[f"plant.{axis}_c"].to_numpy()
+                ax.plot(tr.index, 1e3 * (y - y[tr.index < 1.0][-1]), ls="--" if r["doubled"] else "-",
+                        label=f"K_cl {r['stiffness']:g} N/m, {'2 B_cl' if r['doubled'] else 'B_cl'}")
+            ax.set_title(f"{kind}: 50 N {direction} from t = 1 s")
+            ax.set_ylabel(f"displacement {axis}_c (mm)")
+            ax.set_xlim(0.8, 4.0)
+            ax.grid(alpha=0.3)
+        axes[row, 1].legend(fontsize=7)
+    for ax in axes[1]:
         ax.set_xlabel("time (s)")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("displacement y_c (mm)")
-    axes[1].legend(fontsize=8)
     fig.tight_layout()
-    figs["disturbance"] = out / "disturbance_up.png"
+    figs["disturbance"] = out / "disturbance.png"
     fig.savefig(figs["disturbance"], dpi=110)
     plt.close(fig)
 
     for name, (df, task, window) in results.items():
         ref = task_reference(task)
         fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+        peak = 0.1  # mm, the error axis: 1.5 times the largest error in the RMS window (the start is off-scale)
         for _, r in df.iterrows():
             if r["status"] != "ok":
                 continue
@@ -310,6 +343,8 @@ def _plots(out: Path, dist, results) -> dict[str, Path]:
             xr, yr = [v[0] for v in values], [v[1] for v in values]
             k1r, k2r = [v[8] for v in values], [v[9] for v in values]
             kind = r["controller"]
+            inside = (t >= window[0]) & (t <= window[1])
+            peak = max(peak, 1e3 * float(np.max(np.hypot(tr["plant.x_c"] - xr, tr["plant.y_c"] - yr)[inside])))
             axes[0, 0].plot(tr["plant.x_c"], tr["plant.y_c"], label=kind)
             axes[0, 1].plot(t, 1e3 * (tr["plant.x_c"] - xr), label=f"x, {kind}")
             axes[0, 1].plot(t, 1e3 * (tr["plant.y_c"] - yr), label=f"y, {kind}")
@@ -319,8 +354,8 @@ def _plots(out: Path, dist, results) -> dict[str, Path]:
         axes[1, 0].plot(t, k1r, "k--", lw=0.8, label="references")
         axes[1, 0].plot(t, k2r, "k--", lw=0.8)
         axes[0, 0].set(xlabel="x_c (m)", ylabel="y_c (m)", title="end effector in the plane")
-        axes[0, 1].set(xlabel="time (s)", ylabel="position error (mm)", title="position errors",
-                       ylim=(-15, 15))
+        axes[0, 1].set(xlabel="time (s)", ylabel="position error (mm)", title="position errors (window scale)",
+                       ylim=(-1.5 * peak, 1.5 * peak))
         axes[1, 0].set(xlabel="time (s)", ylabel="N/m", title="pneumatic stiffness")
         for ax in (axes[0, 1], axes[1, 0]):
             ax.axvspan(window[0], window[1], color="0.9", zorder=0)
@@ -360,7 +395,7 @@ def report(out: Path, dist, results, elapsed: float):
                             "the last second minus the mean of the half second before the load). The paper's "
                             "diagonal load is (-50, +50) N (ERRATA)."],
                 tables=[("Table 4 analogue: the paper's numbers beside ours", t4)],
-                figures=[("Displacement under the 50 N upward load (Fig. 9(b) analogue); dashed: B_cl doubled",
+                figures=[("Displacement under the 50 N loads up and left (Fig. 9(b) analogue); dashed: B_cl doubled",
                           figs["disturbance"].name)], float_format="{:.4g}"),
         Section("Doubling the closed-loop damping",
                 tables=[("Stiffness and settling time (5 % band) with B_cl and 2 B_cl", damp)]),
@@ -370,7 +405,9 @@ def report(out: Path, dist, results, elapsed: float):
                             f"{WAVE_SEED}), from (0.281, -0.010) m with the chambers at 1 bar. 8.1: the "
                             "experiment's circle (40 mm, 6 s, K_cl = 3000 N/m, B_cl = 300 N s/m) simulated about "
                             f"{CIRCLE_CENTRE} m, because its printed centre (0.45, 0.025) m is beyond cylinder 2's "
-                            "stroke in the simulation model."],
+                            "stroke in the simulation model. 'backstepping + G2': the paper's law with the "
+                            "linkage's gravity on joint 2 added to F*_pneu2 (option gravity_joint2), which eq. 27 "
+                            "leaves out; it is not part of the verdict on the paper's law."],
                 tables=[("RMS tracking errors over the window", track)],
                 figures=[("Section 7.1 tracking", figs["wave"].name), ("Section 8.1 circle", figs["circle"].name)]),
     ]

@@ -51,10 +51,11 @@ def test_every_claim_gets_a_verdict_with_numbers(study):
         assert re.search(r"\d+\.\d+", evidence), evidence
 
 
-def test_claims_1_and_2_hold_on_the_model(study):
-    """Physics, not the report: the designed stiffness along the axes (within 3 %) and the doubled damping
-    (stiffness < 1 %, settling longer) are properties of the backstepping law on this plant (test_robot_closed_loop
-    holds the same at every K_cl); a regression that breaks them must show in the report too."""
+def test_claims_1_and_2_hold_at_1500_N_per_m(study):
+    """Physics, not the report: at K_cl = 1500 N/m (the quick study) the designed stiffness along the axes (within
+    3 %) and the doubled damping (stiffness < 1 %, settling 2x longer: the slow pole K_cl/B_cl halves) hold for
+    both controllers (test_robot_closed_loop holds the stiffness at every K_cl). At 2250 N/m the backstepping's x
+    settles sooner with 2 B_cl (README): the full study reports that claim as not holding."""
     _, stdout = study
     assert re.search(r"HOLDS: \(1\)", stdout) and re.search(r"HOLDS: \(2\)", stdout), stdout
 

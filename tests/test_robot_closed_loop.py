@@ -63,3 +63,31 @@ def test_impedance_stiffness_is_the_set_one_in_every_direction():
         for axis in "xy":
             if m[f"stiffness_{axis}"] is not None:
                 assert m[f"stiffness_{axis}"] == pytest.approx(1500, rel=0.01), (direction, axis, m)
+
+
+@pytest.mark.parametrize("gravity_joint2", [0.0, 1.0])
+def test_the_joint2_gravity_is_what_the_papers_law_leaves(gravity_joint2):
+    """Eq. 27 models cylinder 2 without gravity, but G2 = -M g cos(theta1) loads joint 2 (-1.95 N at (0.3, -0.03)
+    m). Moving at a constant 4 mm/s along x there, the paper's law holds joint 2 off by -G2/K_cl2 (eq. 61's static
+    balance, K_cl2 = 2000 N/m by eq. 67 here); with the option gravity_joint2 the offset goes (below 2 % of it:
+    what remains is the left-out rate of G2 and the friction smoothing)."""
+    from controllers.robot2dof.kinematics import Linkage
+    from controllers.robot2dof.plant import robot_model
+
+    pose, stiffness_pneu = (0.3, -0.03), (4000.0, 2000.0)
+    position = {"type": "wave", "x0": pose[0], "rate": 0.004, "y0": pose[1], "amplitude": 0.0, "wavenumber": 1.0}
+    reference = RobotReference(position, stiffness_pneu, (2000.0, 2000.0), (300.0, 400.0))
+    controller = BacksteppingController({}, {"gravity_joint2": gravity_joint2}, 1e-3, reference)
+    plant = {"x_c_initial": pose[0], "y_c_initial": pose[1], **rest_pressures({}, pose, stiffness_pneu)}
+    trace = run_loop(plant, controller, PlanarLoad(0.0), 3.0, record=("error[0]", "stiffness_joint[1]"))
+    late = trace.index > 2.0
+    z1, K2 = trace["ctrl.error[0]"][late].mean(), trace["ctrl.stiffness_joint[1]"][late].mean()
+    model, _ = robot_model({}, 1.2)
+    link = Linkage({n: getattr(model.linkage, n) for n, _ in model.linkage._fields_})
+    q = link.inverse(pose[0] + 0.004 * 2.5, pose[1])  # the mean pose of the window
+    expected = -link.forces(q, (0.0, 0.0))["gravity"][1] / K2
+    assert expected == pytest.approx(0.95e-3, rel=0.05)  # m: the hand number above
+    if gravity_joint2:
+        assert abs(z1) < 0.02 * expected
+    else:
+        assert z1 == pytest.approx(expected, rel=0.05)

@@ -36,7 +36,13 @@ int backstepping_evaluate(const RobotModel *m, const BacksteppingGains *g, const
 
     /* cylinder 2, steps 1-4 (eqs. 23-36) */
     const double z1 = y2 - qd[1], z2 = v2 - vd[1] + C1 * z1;
-    const double Fs2 = n2.force_atm + Ff2 + M * (ad[1] + (C1 * C1 - 1.0) * z1 - (C1 + C2) * z2); /* eq. 28 */
+    double G2 = 0.0; /* option gravity_joint2: the linkage's gravity on joint 2, which eq. 27 leaves out */
+    if (g->gravity_joint2[0] > 0.0) {
+        LinkageForces terms;
+        linkage_forces(&m->linkage, &pose, in->v, 0.0, 0.0, &terms);
+        G2 = terms.gravity[1];
+    }
+    const double Fs2 = n2.force_atm + Ff2 + G2 + M * (ad[1] + (C1 * C1 - 1.0) * z1 - (C1 + C2) * z2); /* eq. 28 */
     const double z3 = n2.force - Fs2;
     const double acc2 = (n2.force - n2.force_atm - Ff2) / M; /* v2' of the control model (eq. 27) */
     const double dz1 = z2 - C1 * z1, dz2 = z3 / M - z1 - C2 * z2;

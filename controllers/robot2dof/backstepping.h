@@ -12,7 +12,8 @@
     X(C7, 1)          /* 1/s, force error gain of cylinder 1 (eq. 47) */                                            \
     X(C8, 1)          /* 1/s, stiffness error gain of cylinder 1 (eq. 52) */                                        \
     X(Ki7, 1)         /* 1/s^2, force error integral gain of cylinder 1 */                                          \
-    X(joint_gains, 4) /* 1/s, C1, C2, C5, C6 given directly; all 0: from K_cl and B_cl (eqs. 63, 67) each sample */
+    X(joint_gains, 4) /* 1/s, C1, C2, C5, C6 given directly; all 0: from K_cl and B_cl (eqs. 63, 67) each sample */ \
+    X(gravity_joint2, 1) /* 1: the linkage's gravity on joint 2 in F*_pneu2; 0: none, as eq. 27 (the paper) */
 
 #define BACKSTEPPING_STATE_FIELDS(X) X(integral, 2) /* N s: z7i (cylinder 1), z3i (cylinder 2) */
 

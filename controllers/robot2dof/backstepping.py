@@ -61,6 +61,14 @@ left out of the dF*/dt above, as in the paper (at a constant pose they vanish). 
 the pair is made critically damped; K_cl <= m keeps the smaller root at 1e-3 1/s (tuning.py refuses such gains up
 front at the reference pose).
 
+Gravity on joint 2 (option ``gravity_joint2``, default off: the paper's law). The control model of cylinder 2 (eq.
+27, M v2' = F_pneu2 - F_pext2 - F_f2) has no gravity, but the linkage's y_c depends on y2 (eq. 4), so gravity has a
+component on joint 2: G2 = -0.28 N at the section 7.2 pose (0.35, -0.005) m, -1.95 N at (0.3, -0.03) m on the
+section 7.1 path. The law leaves a joint-2 offset G2/K_cl2 there: 0.14 mm statically at 7.2's pose (cancels in
+Table 4's displacements), 0.9-1 mm along 7.1's path, where the impedance controller (exact gravity) has none. With the
+option, F*_pneu2 of eq. 28 carries the linkage's static G2(q) (its rate is left out of dF*_pneu2/dt: it is
+G2' = dG2/dq v, small at these speeds).
+
 Joint references: eq. 4 at the Cartesian reference; their first three derivatives by central differences of eq.
 4 along the reference's cubic Taylor expansion (control.h robot_joint_reference). Chamber flows: the inverse of
 eq. 14. Valves: ISO 6358 of the plant's table, one working port per chamber, the closed edge's leak included
@@ -84,7 +92,9 @@ class BacksteppingController(RobotController):
     Args:
         plant: physical parameters named as the robot2dof FMU's (defaults: the FMU's).
         gains: C3, C4, Ki3, C7, C8, Ki7 (1/s, 1/s^2), polytropic_exponent (k of eq. 13), joint_gains
-            ([C1, C2, C5, C6] in 1/s, or all 0: from K_cl, B_cl by eqs. 63/67); None: the paper's.
+            ([C1, C2, C5, C6] in 1/s, or all 0: from K_cl, B_cl by eqs. 63/67), gravity_joint2 (1: the
+            linkage's gravity on joint 2 in F*_pneu2, which eq. 27 omits; default 0, the paper's law); None: the
+            paper's.
         sample_time: controller period, s.
         reference: the task (controllers.robot2dof.references.RobotReference, or anything with ``values(t)``);
             None: the reference signals are inputs (controllers.robot2dof.block).
@@ -112,3 +122,4 @@ class BacksteppingController(RobotController):
         for name in ("C3", "C4", "Ki3", "C7", "C8", "Ki7"):
             getattr(c, name)[0] = g[name]
         c.joint_gains[:] = g["joint_gains"]
+        c.gravity_joint2[0] = g["gravity_joint2"]

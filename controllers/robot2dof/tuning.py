@@ -21,7 +21,7 @@ __all__ = ["BACKSTEPPING_GAINS", "IMPEDANCE_GAINS", "default_gains", "joint_gain
 BACKSTEPPING_GAINS = {
     "C3": (1e-3, 1e5, "1/s"), "C4": (1e-3, 1e5, "1/s"), "Ki3": (0.0, 1e8, "1/s2"),
     "C7": (1e-3, 1e5, "1/s"), "C8": (1e-3, 1e5, "1/s"), "Ki7": (0.0, 1e8, "1/s2"),
-    "joint_gains": (0.0, 1e5, "1/s"), "polytropic_exponent": (1.0, 1.4, "1"),
+    "joint_gains": (0.0, 1e5, "1/s"), "polytropic_exponent": (1.0, 1.4, "1"), "gravity_joint2": (0.0, 1.0, "1"),
 }
 IMPEDANCE_GAINS = {
     "force_gain": (1e-3, 1e5, "1/s"), "force_integral": (0.0, 1e8, "1/s2"), "stiffness_gain": (1e-3, 1e5, "1/s"),
@@ -30,7 +30,7 @@ IMPEDANCE_GAINS = {
 }
 _DEFAULTS = {
     "backstepping": {"C3": 150.0, "C4": 200.0, "Ki3": 1500.0, "C7": 150.0, "C8": 200.0, "Ki7": 1500.0,
-                     "joint_gains": [0.0, 0.0, 0.0, 0.0], "polytropic_exponent": 1.2},
+                     "joint_gains": [0.0, 0.0, 0.0, 0.0], "polytropic_exponent": 1.2, "gravity_joint2": 0.0},
     "impedance": {"force_gain": 150.0, "force_integral": 1500.0, "stiffness_gain": 200.0,
                   "gravity_compensation": 1.0, "friction_compensation": 1.0, "polytropic_exponent": 1.2},
 }
