@@ -439,6 +439,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers = {args.workers} must be >= 1")
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ValueError(f"--out = {args.out} is a file; the study writes a directory")
     page, verdict = run_study(args.out, args.workers, args.quick)
     for v in verdict:
         print(f"{v.label.upper():>14}: {v.claim}\n{'':>16}{v.evidence}")

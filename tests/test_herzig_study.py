@@ -78,3 +78,19 @@ def test_settling_is_the_time_into_the_5_percent_band():
     m, units = disturbance_metrics(t, {"x": 0.0, "y": 50.0}, {"x": np.zeros_like(t), "y": y}, 1.0)
     assert m["settling_y"] == pytest.approx(tau * np.log(20.0), abs=2e-3) and units["settling_y"] == "s"
     assert m["settling_x"] is None  # an unloaded axis has no settling
+
+
+def test_the_case_runner_reads_a_sweep_file_as_the_sweep_engine():
+    """Every grid combination, the last key fastest; top-level tables as --set keys; arrays in the table as their
+    TOML literal (cosim.sweep_file.format_value); what it cannot take is refused."""
+    from cosim.study_herzig_cases import _cases
+
+    overrides, rows = _cases({"base": "b.toml", "disturbance": {"magnitude": 5.0},
+                              "grid": {"controller.kind": ["a", "b"], "controller.damping": [[1.0, 2.0], [3.0, 4.0]]}})
+    assert len(overrides) == 4 and overrides[1] == ["disturbance.magnitude=5.0", 'controller.kind="a"',
+                                                    "controller.damping=[3.0, 4.0]"]
+    assert rows[2] == {"controller.kind": "b", "controller.damping": "[1.0, 2.0]"}
+    with pytest.raises(ValueError, match="grid.x"):
+        _cases({"base": "b.toml", "grid": {"x": []}})
+    with pytest.raises(ValueError, match="cosim.sweep"):
+        _cases({"base": "b.toml", "cases": [{}]})
