@@ -64,7 +64,7 @@ front at the reference pose).
 Gravity on joint 2 (option ``gravity_joint2``, default off: the paper's law). The control model of cylinder 2 (eq.
 27, M v2' = F_pneu2 - F_pext2 - F_f2) has no gravity, but the linkage's y_c depends on y2 (eq. 4), so gravity has a
 component on joint 2: G2 = -0.28 N at the section 7.2 pose (0.35, -0.005) m, -1.95 N at (0.3, -0.03) m on the
-section 7.1 path. The law leaves a joint-2 offset G2/K_cl2 there: 0.14 mm statically at 7.2's pose (cancels in
+section 7.1 path. The law leaves a joint-2 offset -G2/K_cl2 there: 0.14 mm statically at 7.2's pose (cancels in
 Table 4's displacements), 0.9-1 mm along 7.1's path, where the impedance controller (exact gravity) has none. With the
 option, F*_pneu2 of eq. 28 carries the linkage's static G2(q) (its rate is left out of dF*_pneu2/dt: it is
 G2' = dG2/dq v, small at these speeds).
