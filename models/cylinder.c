@@ -31,10 +31,30 @@ int cylinder_geometry(const CylinderParams *p, double s, double v, CylinderOutpu
     out->area_a = 0.25 * PI * p->bore * p->bore;
     out->area_rod = 0.25 * PI * p->rod_diameter * p->rod_diameter;
     out->area_b = out->area_a - out->area_rod;
-    out->volume_a = p->dead_volume_a + out->area_a * s;
-    out->volume_b = p->dead_volume_b + out->area_b * (p->stroke - s);
-    out->dvolume_a = out->area_a * v;
-    out->dvolume_b = -out->area_b * v;
+    /* The gas does not follow the piston all the way into a deflected end stop: the contact's compliance is the
+     * bumper's, not the chamber's. With the volume following s, a 19 bar chamber drove the piston 4.8 mm into the
+     * stop at 10 m/s and V_b to 0. Beyond an end the gas position bends over smoothly,
+     * s_gas = end + b tanh(overrun / b), b = half the dead volume's length V_dead / A: it follows the piston for
+     * the stop's usual sub-mm deflections (0.3 mm: V differs by 0.1 % of V_dead) and never squeezes a chamber below
+     * half its dead volume. Smooth on purpose: a clamp (a kink in V(s)) let the integrator's error through unseen
+     * (a sealed actuator's air mass drifted 2.7e-8 at solver tolerance 1e-10). */
+    double s_gas = s, ds_gas = 1.0;
+    if (s < 0.0 || s > p->stroke) {
+        const int at_b = s > 0.0; /* beyond the end where chamber B is smallest */
+        const double over = at_b ? s - p->stroke : -s;
+        /* a stop deflected by a whole stroke holds nothing (stop_stiffness 0 or far too soft): the piston has left */
+        REQUIRE(over <= p->stroke, "piston position %g m is more than a stroke (%g m) beyond the stroke's end: the end "
+                "stop (stop_stiffness = %g N/m) does not hold the piston", s, p->stroke, p->stop_stiffness);
+        const double blend = 0.5 * (at_b ? p->dead_volume_b / out->area_b : p->dead_volume_a / out->area_a);
+        const double bent = blend * tanh(over / blend), slope = 1.0 - (bent / blend) * (bent / blend);
+        s_gas = at_b ? p->stroke + bent : -bent;
+        ds_gas = slope;
+    }
+    const double v_gas = ds_gas * v;
+    out->volume_a = p->dead_volume_a + out->area_a * s_gas;
+    out->volume_b = p->dead_volume_b + out->area_b * (p->stroke - s_gas);
+    out->dvolume_a = out->area_a * v_gas;
+    out->dvolume_b = -out->area_b * v_gas;
     REQUIRE(out->volume_a > 0.0 && out->volume_b > 0.0,
             "chamber volume not positive (V_a = %g m3, V_b = %g m3) at piston position %g m", out->volume_a,
             out->volume_b, s);

@@ -44,7 +44,9 @@ int cylinder_check(const CylinderParams *p, const char *name, char *message, siz
 void cylinder_initial_state(double *z, double *nominal);
 
 /* Areas, volumes and volume rates at rod position s (m) and velocity v (m/s): available before the pressures.
- * Returns nonzero, with a message, when a chamber volume is not positive (the piston far beyond a stop). */
+ * Beyond a stop the volumes stay near their end values (the contact deforms the stop, not the gas). Returns nonzero,
+ * with a message, when the piston is more than a stroke beyond an end (no stop holds it) or a volume is not
+ * positive. */
 int cylinder_geometry(const CylinderParams *p, double s, double v, CylinderOutputs *out, char *message, size_t size);
 
 /* Force on the rod for chamber pressures p_a, p_b (Pa), and the rate dz of the own state z. Call

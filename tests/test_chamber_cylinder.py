@@ -143,3 +143,51 @@ def test_cylinder_drives_the_spring_mass_damper_load():
     # rtol 1e-10 per step over 500 steps: the global error stays far below 1e-7 of the 4.5 cm amplitude
     assert np.max(np.abs(df["flange.s"].values - x)) < 1e-7 * F / k
     assert np.allclose(df["F_load"].values, k * (df["flange.s"].values - rest), rtol=1e-12, atol=0)
+
+
+def test_chamber_volumes_beyond_a_stop_never_fall_below_half_the_dead_volume():
+    """Issue 9: the stop's compliance is the bumper's, not the chamber's. Beyond an end the gas position is
+    end + b tanh(overrun / b), b = V_dead / (2 A) (models/cylinder.c): V(s) and dV/dt continuous at the ends (a kink
+    let the integrator's error through), the volume follows the piston for a sub-mm deflection and tends to half
+    the dead volume, never below, however far the stop deflects."""
+    lib = clib.library()
+    params = clib.CCylinderParams(bore=0.024, rod_diameter=0.00635, stroke=0.16, dead_volume_a=2e-6,
+                                  dead_volume_b=3e-6)
+    out, message = clib.CCylinderOutputs(), ctypes.create_string_buffer(256)
+
+    def at(s, v=1.0):
+        assert lib.cylinder_geometry(ctypes.byref(params), s, v, ctypes.byref(out), message, 256) == 0
+        return np.array([out.volume_a, out.volume_b, out.dvolume_a, out.dvolume_b])
+
+    inside = at(0.08)
+    assert inside == pytest.approx([2e-6 + out.area_a * 0.08, 3e-6 + out.area_b * 0.08, out.area_a, -out.area_b])
+    for end in (0.0, 0.16):
+        eps = 1e-9
+        assert at(end + eps) == pytest.approx(at(end - eps), rel=1e-6)  # continuous volumes and rates
+    b = 3e-6 / (2 * out.area_b)
+    for over in (3e-4, 5e-3, 0.1):
+        V_b = at(0.16 + over)[1]
+        assert V_b == pytest.approx(3e-6 - out.area_b * b * math.tanh(over / b), rel=1e-12)
+        assert V_b > 1.5e-6 * (1 - 1e-12)
+    assert 3e-6 - at(0.16 + 3e-4)[1] == pytest.approx(out.area_b * 3e-4, rel=0.01)  # follows a sub-mm deflection
+    assert at(0.16 + 0.1)[1] == pytest.approx(1.5e-6, rel=1e-9)
+    assert at(-0.1)[0] == pytest.approx(1e-6, rel=1e-9)
+
+
+@pytest.mark.parametrize("p_initial_a", [1.9e6, 1e6])
+def test_a_hard_impact_into_the_stop_simulates(p_initial_a):
+    """Issue 9: a 19 bar chamber against 1 bar through 10 m lines, valve closed, used to die at 12.8 ms: the piston
+    hit the stop at ~10 m/s, overran it by 4.8 mm and squeezed chamber B's gas volume to 0. Every legal start must
+    simulate: every pressure stays positive, and the overrun lies between the static deflection under the largest
+    pneumatic force (p_initial_a A_a / k) and the undamped energy bound 1/2 k x^2 = 1/2 m v^2 + F x."""
+    params = {"p_initial_a": p_initial_a, "line_a_length": 10.0, "line_b_length": 10.0}
+    df = simulate("actuator", 0.1, 1e-4, params, {"u": 0.0},
+                  ["p_chamber_a", "p_chamber_b", "p_valve_a", "p_valve_b", "x_piston", "v_piston"])
+    for name in ("p_chamber_a", "p_chamber_b", "p_valve_a", "p_valve_b"):
+        assert df[name].min() > 1e3, name
+    k, stroke, mass = 1e6, 0.16, 0.08 + 0.5  # stop stiffness, stroke, piston + environment (the defaults)
+    force = p_initial_a * math.pi / 4 * 0.024 ** 2
+    v_impact = df.v_piston[df.x_piston > stroke].iloc[0]
+    overrun = df.x_piston.max() - stroke
+    bound = (force + math.sqrt(force ** 2 + k * mass * v_impact ** 2)) / k
+    assert 0.5 * force / k < overrun < bound, (overrun, force / k, bound)
