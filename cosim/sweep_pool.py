@@ -266,7 +266,10 @@ class DaskPool:
         started: dict[str, float] = {}
         waiting = set(futures)
         while waiting:
-            done, waiting = wait(waiting, timeout=self.poll_s, return_when="FIRST_COMPLETED")
+            try:
+                done, waiting = wait(waiting, timeout=self.poll_s, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # nothing finished within poll_s
+                done = set()
             for f in done:
                 task = futures[f]
                 if f.status == "finished":
