@@ -151,7 +151,8 @@ class Fmi2Backend(_Backend):
 
     @staticmethod
     def value_type(key: str):
-        return {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Boolean": fmi2.fmi2Boolean}[key]
+        return {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Boolean": fmi2.fmi2Boolean,
+                "String": fmi2.fmi2String}[key]
 
     def instantiate(self, on_log: OnLog, debug_logging: bool = False) -> None:
         """Create the instance; fmpy raises when the FMU returns NULL (the reason is in the FMU's log)."""
@@ -171,18 +172,22 @@ class Fmi2Backend(_Backend):
         self._fmu.enterInitializationMode()
         self._fmu.exitInitializationMode()
 
-    def stepper(self, in_vrs: Sequence[int], out_vrs: Sequence[int]) -> Stepper:
+    def stepper(self, in_vrs: Sequence[int], out_vrs: Sequence[int],
+                on_discard: Callable[[], None] | None = None) -> Stepper:
+        """``step(t, h, input values) -> output values``; a Discard of doStep raises, or with ``on_discard`` is
+        reported to it and the outputs the FMU holds are read."""
         vin, xin, nin = self._arrays("Real", in_vrs)
         vout, xout, nout = self._arrays("Real", out_vrs)
         comp, n_in, n_out, true = c_void_p(self._comp), c_size_t(nin), c_size_t(nout), c_int(1)
         set_real, do_step, get_real = (_raw(self._fmu, f) for f in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
+        check_step = _step_check("fmi2DoStep", on_discard)
         outputs = memoryview(xout).cast("B").cast("d") if nout else ()
 
         def step(t, h, values):
             if nin:
                 xin[:] = values
                 _check("fmi2SetReal", set_real(comp, vin, n_in, xin))
-            _check("fmi2DoStep", do_step(comp, c_double(t), c_double(h), true))
+            check_step(do_step(comp, c_double(t), c_double(h), true))
             if nout:
                 _check("fmi2GetReal", get_real(comp, vout, n_out, xout))
             return outputs
@@ -233,11 +238,13 @@ class Fmi3Backend(_Backend):
         self._fmu.enterInitializationMode(tolerance=tolerance, startTime=start_time)
         self._fmu.exitInitializationMode()
 
-    def stepper(self, in_vrs: Sequence[int], out_vrs: Sequence[int]) -> Stepper:
+    def stepper(self, in_vrs: Sequence[int], out_vrs: Sequence[int],
+                on_discard: Callable[[], None] | None = None) -> Stepper:
         vin, xin, nin = self._arrays("Float64", in_vrs)
         vout, xout, nout = self._arrays("Float64", out_vrs)
         comp, n_in, n_out, true = c_void_p(self._comp), c_size_t(nin), c_size_t(nout), c_bool(True)
         set_f64, do_step, get_f64 = (_raw(self._fmu, f) for f in ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"))
+        check_step = _step_check("fmi3DoStep", on_discard)
         event, terminate, early, last = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64()
         refs = (byref(event), byref(terminate), byref(early), byref(last))
         outputs = memoryview(xout).cast("B").cast("d") if nout else ()
@@ -246,13 +253,24 @@ class Fmi3Backend(_Backend):
             if nin:
                 xin[:] = values
                 _check("fmi3SetFloat64", set_f64(comp, vin, n_in, xin, n_in))
-            _check("fmi3DoStep", do_step(comp, c_double(t), c_double(h), true, *refs))
+            check_step(do_step(comp, c_double(t), c_double(h), true, *refs))
             if terminate.value:
                 raise StepRefused("fmi3DoStep returned terminateSimulation = true")
             if nout:
                 _check("fmi3GetFloat64", get_f64(comp, vout, n_out, xout, n_out))
             return outputs
         return step
+
+
+def _step_check(name: str, on_discard: Callable[[], None] | None) -> Callable[[int], None]:
+    """The doStep status check: :func:`_check`, except that with ``on_discard`` a Discard calls it instead of
+    raising."""
+    def check(status: int) -> None:
+        if status == 2 and on_discard is not None:  # fmi2Discard = fmi3Discard = 2
+            on_discard()
+        elif status > 1:
+            raise FMICallException(function=name, status=status)
+    return check
 
 
 class StepRefused(RuntimeError):
