@@ -96,7 +96,7 @@ def freqresp_grid(args) -> int:
 def bench(args) -> int:
     from . import bench as b
 
-    b.main()
+    b.main(only=args.only)
     return 0
 
 
@@ -207,7 +207,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", help="CSV path (a PNG Bode plot is written next to it); with --grid a directory")
     p.set_defaults(func=freqresp)
 
-    p = sub.add_parser("bench", help="wall time of the actuator FMU vs real time")
+    p = sub.add_parser("bench", help="wall times: plant, master, closed loop, sweeps, the rig (see cosim/bench.py)")
+    p.add_argument("--only", nargs="+", metavar="SECTION", help="plant, master, closed-loop, sweep, throughput, rig")
     p.set_defaults(func=bench)
 
     p = sub.add_parser("run", help="run a scenario (TOML) and write its result directory",

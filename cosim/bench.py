@@ -1,14 +1,28 @@
-"""Benchmarks (``make bench``): the plant FMU through fmpy as a ratio to real time, the closed loops split into
-FMU, Python blocks and master, and the master's own overhead per block-step.
+"""Benchmarks (``make bench``, ``python -m cosim bench [--only SECTION ...]``), one section each:
+
+* ``plant``: the plant FMU through fmpy as a ratio to real time;
+* ``master``: the master's own overhead per block-step (target <= 5 us);
+* ``closed-loop``: one closed loop (10 m, N = 20) as a ratio to real time (target >= 50x), split into plant FMU,
+  controller step (target <= 15 us), sensors, reference and master;
+* ``sweep``: the 32-case Turkseven grid (scenarios/sweeps/turkseven_paper.toml) through ``python -m cosim sweep``
+  with 2 workers, as a user runs it (target <= 15 s on 2 cores);
+* ``throughput``: a small sweep's cases per second on 1 and 2 local workers and on a Dask LocalCluster of 2;
+* ``rig``: ``python -m hardware.bench --master`` (skipped with the reason when the emulator cannot start).
 
 Measured, never asserted: the tests check behaviour, this prints times (best of ``repeats``; wall-clock times on
-a shared machine vary, ratios measured back-to-back are the numbers to quote).
+a shared machine vary, ratios measured back-to-back are the numbers to quote) with the machine's load before and
+after each section, which they depend on.
 """
 from __future__ import annotations
 
 import functools
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -19,7 +33,8 @@ from .controller_factory import make_controller
 from .fmu_block import FMUBlock
 from .loop import build_loop
 from .master import Master
-from .scenario import scenario_from_dict
+from .scenario import REPO, scenario_from_dict
+from .signals import CONTROLLER_BLOCK, PLANT_BLOCK, REFERENCE_BLOCK, SENSOR_BLOCK
 
 FMU_DIR = Path(__file__).resolve().parents[1] / "fmus" / "build"
 ACTUATOR = FMU_DIR / "actuator.fmu"
@@ -95,14 +110,15 @@ def closed_loop_scenario(kind: str, segments: int = 20, line_length: float = 10.
 def time_closed_loop(kind: str, segments: int = 20, line_length: float = 10.0, duration: float = 10.0,
                      step: float = 1e-3) -> dict:
     """One controller on the actuator FMU (the scenario loop, :func:`closed_loop_scenario`); wall time (s) split
-    into FMU, Python blocks and master (everything else, recording included), and master µs per block-step."""
+    into FMU, Python blocks and master (everything else, recording included), master µs per block-step, and each
+    block's µs per step (``us_per_step``: ``ctrl``, ``sensor``, ``ref``, ``plant``)."""
     sc = closed_loop_scenario(kind, segments, line_length, duration, step)
     loop = build_loop(sc, functools.partial(make_controller, sc.plant_name))
     m, timers = timed_copy(loop.master)
     try:
-        start = time.perf_counter()
+        start, cpu0 = time.perf_counter(), time.process_time()
         m.run(duration, step, progress=False)
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
     finally:
         m.terminate()
     fmu = timers["plant"].seconds
@@ -110,7 +126,9 @@ def time_closed_loop(kind: str, segments: int = 20, line_length: float = 10.0, d
     calls = sum(t.calls for t in timers.values())
     master = wall - fmu - blocks
     return {"kind": kind, "wall_s": wall, "fmu_s": fmu, "python_s": blocks, "master_s": master,
-            "master_us_per_block_step": 1e6 * master / calls, "realtime_factor": duration / wall}
+            "master_us_per_block_step": 1e6 * master / calls, "realtime_factor": duration / wall,
+            "cpu_s": cpu, "cpu_realtime_factor": duration / cpu if cpu > 0 else None,
+            "us_per_step": {n: 1e6 * t.seconds / max(t.calls, 1) for n, t in timers.items()}}
 
 
 class _Trivial(Block):
@@ -173,7 +191,77 @@ def master_overhead(steps: int = 20_000, repeats: int = 5, record: bool = True) 
             "overhead_us": 1e6 * (min(runs) - min(bares)) / per, "record": record}
 
 
-def main(segments=(2, 10, 20, 40, 64), repeats: int = 3) -> None:
+def machine() -> str:
+    """The CPUs and load averages (1, 5, 15 min), which wall-clock numbers depend on."""
+    one, five, fifteen = os.getloadavg()
+    return f"{os.cpu_count()} CPUs, load average {one:.2f} {five:.2f} {fifteen:.2f}"
+
+
+PAPER_SWEEP = REPO / "scenarios" / "sweeps" / "turkseven_paper.toml"
+THROUGHPUT_SWEEP = """base = "{base}"
+duration = 1.0
+window = [0.5, 1.0]
+[grid]
+"controller.kind" = ["smc", "mss"]
+line_length = [2.0, 5.0]
+"reference.frequency_hz" = [0.5, 1.0]
+"""
+"""The throughput sweep: 8 cases of 1 s (short, so that the cases' start-up and the pool's cost show)."""
+
+
+def time_sweep_command(sweep: Path = PAPER_SWEEP, workers: int = 2) -> dict:
+    """``python -m cosim sweep SWEEP --out TMP --workers N`` from a fresh results directory, as a user runs it
+    (interpreter start-up, imports and the table included): wall time (s), the CPU time of the command and its
+    workers (``cpu_s``, user + system), cases and their statuses."""
+    import resource
+
+    import pandas as pd
+
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        start = time.perf_counter()
+        p = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(sweep), "--out", tmp, "--workers",
+                            str(workers), "--no-progress"], capture_output=True, text=True, cwd=REPO)
+        wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if p.returncode not in (0, 1):
+            raise RuntimeError(f"cosim sweep failed (exit {p.returncode}): {p.stderr.strip()}")
+        df = pd.read_csv(Path(tmp) / "results.csv")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": wall, "cpu_s": cpu, "cases": len(df), "statuses": df["status"].value_counts().to_dict(),
+            "case_wall_s": float(df["wall_time_s"].sum())}
+
+
+def sweep_throughput(workers: int | str) -> dict:
+    """Cases per second of :data:`THROUGHPUT_SWEEP` through :func:`cosim.sweep.run_sweep`, in this process, on
+    ``workers`` local processes or ``"dask"`` (a LocalCluster of 2 single-threaded worker processes; its start-up
+    is reported apart, ``startup_s``)."""
+    from .sweep import run_sweep
+
+    startup = 0.0
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
+        path = Path(tmp) / "sweep.toml"
+        path.write_text(THROUGHPUT_SWEEP.format(base=(REPO / "scenarios" / "turkseven_mss.toml").as_posix()))
+        if workers == "dask":
+            from distributed import Client, LocalCluster
+
+            start = time.perf_counter()
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
+                    Client(lc) as client:
+                client.wait_for_workers(2)
+                startup = time.perf_counter() - start
+                start = time.perf_counter()
+                df = run_sweep(path, Path(tmp) / "out", scheduler=client, progress=False)
+                wall = time.perf_counter() - start
+        else:
+            start = time.perf_counter()
+            df = run_sweep(path, Path(tmp) / "out", workers=int(workers), progress=False)
+            wall = time.perf_counter() - start
+    return {"workers": workers, "cases": len(df), "wall_s": wall, "cases_per_s": len(df) / wall,
+            "startup_s": startup, "failed": int((df["status"] == "failed").sum())}
+
+
+def _plant_section(segments, repeats) -> None:
     print("actuator FMU, 10 m line, 10 s of u = 0.3 sin(2 pi 1 Hz t), 1 ms communication step, fmpy co-simulation")
     print(f"{'N':>4} {'wall (s)':>10} {'x real time':>12} {'vs N=2':>8}")
     base = None
@@ -181,19 +269,90 @@ def main(segments=(2, 10, 20, 40, 64), repeats: int = 3) -> None:
         wall = min(time_actuator(n)["wall_s"] for _ in range(repeats))
         base = base or wall
         print(f"{n:>4} {wall:>10.3f} {10.0 / wall:>12.0f} {wall / base:>8.2f}")
-    print()
+
+
+def _master_section() -> None:
     print("master overhead per block-step (4 trivial blocks shaped like the scenario loop, 20000 steps; "
           "target <= 5 us)")
     for record in (True, False):
         r = master_overhead(record=record)
         print(f"  {'recording every signal' if record else 'no observer (step API)':<24} "
               f"{r['overhead_us']:6.2f} us  (run {r['run_us']:.2f} us - bare block calls {r['bare_us']:.2f} us)")
-    print()
+
+
+def _closed_loop_section(repeats: int, slow_s: float = 5.0) -> None:
     print("closed loop, 10 m line, N = 20, 10 s at 1 kHz, force reference 5 + 15 sin(2 pi 1 Hz t) N "
-          "(target >= 20x real time)")
-    print(f"{'controller':>10} {'wall (s)':>9} {'x real time':>12} {'FMU (s)':>8} {'Python (s)':>11} {'master (s)':>11} "
-          f"{'us/block-step':>14}")
+          f"(target >= 50x real time; best of {repeats}, one run when a run takes > {slow_s:g} s)")
+    print(f"{'controller':>10} {'wall (s)':>9} {'x real time':>12} {'CPU (s)':>8} {'x (CPU)':>8} {'FMU (s)':>8} "
+          f"{'Python (s)':>11} {'master (s)':>11} {'us/block-step':>14}")
+    per_block = {}
     for kind in registry.kinds(contract_for_fmu(ACTUATOR).plant):
-        r = min((time_closed_loop(kind) for _ in range(repeats)), key=lambda r: r["wall_s"])
-        print(f"{kind:>10} {r['wall_s']:>9.3f} {r['realtime_factor']:>12.0f} {r['fmu_s']:>8.3f} {r['python_s']:>11.3f} "
-              f"{r['master_s']:>11.3f} {r['master_us_per_block_step']:>14.2f}")
+        runs = [time_closed_loop(kind)]
+        while len(runs) < repeats and runs[0]["wall_s"] <= slow_s:
+            runs.append(time_closed_loop(kind))
+        r = min(runs, key=lambda r: r["wall_s"])
+        per_block[kind] = r["us_per_step"]
+        print(f"{kind:>10} {r['wall_s']:>9.3f} {r['realtime_factor']:>12.1f} {r['cpu_s']:>8.3f} "
+              f"{r['cpu_realtime_factor']:>8.1f} {r['fmu_s']:>8.3f} {r['python_s']:>11.3f} {r['master_s']:>11.3f} "
+              f"{r['master_us_per_block_step']:>14.2f}")
+    print("  us per step of each block (controller target <= 15 us):")
+    for kind, us in per_block.items():
+        print(f"{kind:>10}   controller {us[CONTROLLER_BLOCK]:7.2f}   sensors {us[SENSOR_BLOCK]:6.2f}   "
+              f"reference {us[REFERENCE_BLOCK]:6.2f}   plant FMU {us[PLANT_BLOCK]:8.1f}")
+
+
+def _sweep_section() -> None:
+    print(f"the 32-case Turkseven grid through `python -m cosim sweep {PAPER_SWEEP.relative_to(REPO)} --workers 2` "
+          "(fresh directory, CLI start-up included; target <= 15 s on 2 cores)")
+    r = time_sweep_command()
+    statuses = ", ".join(f"{n} {s}" for s, n in r["statuses"].items())
+    print(f"  {r['wall_s']:.1f} s for {r['cases']} cases ({statuses}); CPU {r['cpu_s']:.1f} s (command and "
+          f"workers: {r['cpu_s'] / 2:.1f} s on 2 idle cores); the cases' own wall times add up to "
+          f"{r['case_wall_s']:.1f} s")
+
+
+def _throughput_section() -> None:
+    print("sweep throughput: 8 cases of 1 s (2 controllers x 2/5 m x 0.5/1 Hz) through run_sweep")
+    for workers in (1, 2, "dask"):
+        try:
+            r = sweep_throughput(workers)
+        except ImportError as e:
+            print(f"  {workers}: skipped ({e})")
+            continue
+        label = "Dask LocalCluster, 2 workers" if workers == "dask" else f"{workers} local worker(s)"
+        extra = f" (cluster start-up {r['startup_s']:.1f} s, not counted)" if workers == "dask" else ""
+        print(f"  {label:<30} {r['cases_per_s']:6.2f} cases/s  ({r['wall_s']:.1f} s, {r['failed']} failed){extra}")
+
+
+def _rig_section(duration_s: float = 10.0) -> None:
+    print(f"the rig: `python -m hardware.bench --master --duration-s {duration_s:g}` (loopback to the emulator)")
+    try:
+        from hardware import bench as rig_bench
+        from hardware.emulator import EmulatorError
+    except ImportError as e:
+        print(f"  skipped: {e}")
+        return
+    try:
+        rig_bench.main(["--master", "--duration-s", repr(duration_s)])
+    except (EmulatorError, OSError, RuntimeError) as e:
+        print(f"  skipped: the emulator cannot start or the bench failed: {e}")
+
+
+SECTIONS = ("plant", "master", "closed-loop", "sweep", "throughput", "rig")
+
+
+def main(segments=(2, 10, 20, 40, 64), repeats: int = 3, only: Sequence[str] | None = None) -> None:
+    """Print the sections of the module docstring (``only``: those), each with the machine's load."""
+    chosen = list(only or SECTIONS)
+    unknown = [s for s in chosen if s not in SECTIONS]
+    if unknown:
+        raise ValueError(f"unknown bench section(s) {', '.join(unknown)}; the sections are {', '.join(SECTIONS)}")
+    run = {"plant": lambda: _plant_section(segments, repeats), "master": _master_section,
+           "closed-loop": lambda: _closed_loop_section(repeats), "sweep": _sweep_section,
+           "throughput": _throughput_section, "rig": _rig_section}
+    for name in chosen:
+        print(f"== {name} ({machine()})")
+        start = time.perf_counter()
+        run[name]()
+        print(f"   ({time.perf_counter() - start:.0f} s; after: {machine()})")
+        print()

@@ -59,11 +59,35 @@ def cosim(*args, **kw) -> subprocess.CompletedProcess:
 
 def test_the_issue_example_works_as_written():
     sweep = load_sweep(SWEEPS / "turkseven_grid.toml")
-    assert (SWEEPS / "turkseven_grid.toml").read_text().count('base = "scenarios/turkseven_mss.toml"') == 1
+    lines = [ln for ln in (SWEEPS / "turkseven_grid.toml").read_text().splitlines() if not ln.startswith("#")]
+    assert "\n".join(lines) + "\n" == ISSUE_EXAMPLE
     assert sweep.swept_keys == ["line_length", "reference.frequency_hz", "controller.kind"]
     scenarios = sweep.scenarios()
     got = {(sc.plant_parameters["line_length"], sc.reference["frequency_hz"], sc.controller_kind) for sc in scenarios}
     assert got == {(L, f, k) for L in (2.0, 5.0) for f in (0.5, 2.0) for k in ("smc", "mss")}
+
+
+ISSUE_EXAMPLE = """base = "scenarios/turkseven_mss.toml"
+[grid]
+line_length = [2.0, 5.0]
+"reference.frequency_hz" = [0.5, 2.0]
+"controller.kind" = ["smc", "mss"]
+"""
+
+
+def test_the_base_is_relative_to_the_sweep_file_before_the_repository(tmp_path):
+    """The issue's file, verbatim, beside a scenarios/turkseven_mss.toml of its own: that one is the base (its
+    duration differs from the repository's), and a top-level key overrides it for every case."""
+    (tmp_path / "scenarios").mkdir()
+    own = BASE.read_text().replace("duration = 8.0", "duration = 7.0").replace("window = [3.0, 8.0]", "window = [2.0, 6.0]")
+    assert own != BASE.read_text()
+    (tmp_path / "scenarios" / "turkseven_mss.toml").write_text(own)
+    (tmp_path / "sweep.toml").write_text(ISSUE_EXAMPLE)
+    sweep = load_sweep(tmp_path / "sweep.toml")
+    assert sweep.base == tmp_path / "scenarios" / "turkseven_mss.toml"
+    assert {sc.duration for sc in sweep.scenarios()} == {7.0} and len(sweep.cases) == 8
+    (tmp_path / "sweep.toml").write_text("duration = 6.5\n" + ISSUE_EXAMPLE)
+    assert {sc.duration for sc in load_sweep(tmp_path / "sweep.toml").scenarios()} == {6.5}
 
 
 def test_the_paper_grid_has_32_cases_and_a_step_is_one_key():
