@@ -325,17 +325,20 @@ def _throughput_section() -> None:
 
 
 def _rig_section(duration_s: float = 10.0) -> None:
+    command = [sys.executable, "-m", "hardware.bench", "--master", "--duration-s", repr(duration_s)]
     print(f"the rig: `python -m hardware.bench --master --duration-s {duration_s:g}` (loopback to the emulator)")
-    try:
-        from hardware import bench as rig_bench
-        from hardware.emulator import EmulatorError
-    except ImportError as e:
-        print(f"  skipped: {e}")
+    p = subprocess.run(command, capture_output=True, text=True, cwd=REPO)
+    lines = (p.stdout + p.stderr).splitlines()
+    missed = [ln for ln in lines if "[logStatusDiscard]" in ln]  # one per missed deadline: counted, not shown
+    if p.returncode != 0:
+        last = next((ln for ln in reversed(lines) if ln.strip()), f"exit status {p.returncode}")
+        print(f"  skipped: the emulator cannot start or the bench failed: {last.strip()}")
         return
-    try:
-        rig_bench.main(["--master", "--duration-s", repr(duration_s)])
-    except (EmulatorError, OSError, RuntimeError) as e:
-        print(f"  skipped: the emulator cannot start or the bench failed: {e}")
+    for ln in lines:
+        if "[logStatusDiscard]" not in ln:
+            print(f"  {ln}")
+    if missed:
+        print(f"  ({len(missed)} logged missed deadlines of the master loop not shown)")
 
 
 SECTIONS = ("plant", "master", "closed-loop", "sweep", "throughput", "rig")
