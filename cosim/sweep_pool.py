@@ -16,13 +16,15 @@ pool replaces the worker.
   worker process keeps its own :class:`CaseRunner` per thread (start workers with ``--nthreads 1``: a case holds
   the GIL).  The results directory must be reachable from the workers at the same path (one machine, or a shared
   file system).  A case that kills its worker comes back as ``KilledWorker`` once the scheduler gives up on it
-  (``distributed.scheduler.allowed-failures`` retries); a case that outlives its timeout is cancelled and its
+  (``distributed.scheduler.allowed-failures`` retries); a case that outlives its timeout (counted from when a
+  worker starts it; at most as many cases in flight as the cluster has threads) is cancelled and its
   worker restarted.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import multiprocessing
 import os
 import signal
@@ -236,8 +238,16 @@ class LocalPool:
 _THREAD = threading.local()
 
 
-def run_task(task: Task, controller_factory: Callable | None = None) -> Outcome:
-    """Run one case in a Dask worker with the thread's :class:`CaseRunner` (kept between tasks)."""
+def run_task(task: Task, controller_factory: Callable | None = None, started_topic: str | None = None) -> Outcome:
+    """Run one case in a Dask worker with the thread's :class:`CaseRunner` (kept between tasks); first log the
+    task's key to ``started_topic`` (the sweep's timeout counts from there)."""
+    if started_topic:
+        from distributed import get_worker
+
+        from . import run  # noqa: F401  (a fresh worker's imports are not the case's time)
+
+        worker = get_worker()
+        worker.log_event(started_topic, worker.get_current_task())
     runner = getattr(_THREAD, "runner", None)
     if runner is None or runner.controller_factory is not controller_factory:
         runner = _THREAD.runner = CaseRunner(controller_factory)
@@ -258,42 +268,54 @@ class DaskPool:
         self.controller_factory = controller_factory
 
     def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, Outcome]]:
+        """At most as many cases in flight as the cluster has threads (an interrupted sweep leaves little queued);
+        a case's timeout counts from when its worker starts it (its key logged to a topic of this sweep), not from
+        its submission: a case may wait for a worker that is being restarted."""
         from distributed import wait
 
         client = self.client
-        futures = {client.submit(run_task, t, self.controller_factory, pure=False, retries=0,
-                                 key=f"cosim-case-{t.index}-{os.getpid()}-{time.time_ns()}"): t for t in tasks}
-        started: dict[str, float] = {}
-        waiting = set(futures)
-        while waiting:
+        topic = f"cosim-sweep-started-{os.getpid()}-{time.time_ns()}"
+        pending = collections.deque(tasks)
+        running: dict[Any, tuple[Task, float]] = {}  # future -> (task, when its start was seen; inf: not yet)
+        while pending or running:
+            slots = sum(client.nthreads().values()) - len(running)
+            while slots > 0 and pending:
+                t = pending.popleft()
+                f = client.submit(run_task, t, self.controller_factory, topic, pure=False, retries=0,
+                                  key=f"cosim-case-{t.index}-{os.getpid()}-{time.time_ns()}")
+                running[f] = (t, math.inf)
+                slots -= 1
+            if not running:  # no worker yet (or all restarting)
+                time.sleep(self.poll_s)
+                continue
             try:
-                done, waiting = wait(waiting, timeout=self.poll_s, return_when="FIRST_COMPLETED")
+                done, _ = wait(list(running), timeout=self.poll_s, return_when="FIRST_COMPLETED")
             except TimeoutError:  # nothing finished within poll_s
                 done = set()
+            now = time.monotonic()
+            started_keys = {key for _, key in client.get_events(topic)}
+            for f, (task, started) in list(running.items()):
+                if started == math.inf and f.key in started_keys:
+                    running[f] = (task, now)
             for f in done:
-                task = futures[f]
+                task, started = running.pop(f)
                 if f.status == "finished":
                     yield task, f.result()
                 else:
-                    elapsed = time.monotonic() - started.get(f.key, time.monotonic())
-                    yield task, Outcome(task.index, "failed", elapsed, _dask_error(f))
-            now = time.monotonic()
-            late = []
-            for worker, keys in client.processing().items():
-                for key in keys:
-                    started.setdefault(key, now)
-                    f = next((f for f in waiting if f.key == key), None)
-                    if f is not None and now - started[key] >= futures[f].timeout_s:
-                        late.append((f, worker))
-            for f, worker in late:
-                task = futures[f]
-                waiting.discard(f)
+                    yield task, Outcome(task.index, "failed", max(0.0, now - started), _dask_error(f))
+            late = [f for f, (task, started) in running.items() if now - started >= task.timeout_s]
+            if not late:
+                continue
+            where = {key: worker for worker, keys in client.processing().items() for key in keys}
+            for f in late:
+                task, started = running.pop(f)
                 client.cancel([f])
-                try:
-                    client.restart_workers([worker])
-                except Exception:  # the worker is gone already, or restarting is not supported there
-                    pass
-                yield task, Outcome(task.index, "failed", now - started[f.key],
+                if f.key in where:
+                    try:
+                        client.restart_workers([where[f.key]])
+                    except Exception:  # the worker is gone already, or restarting is not supported there
+                        pass
+                yield task, Outcome(task.index, "failed", now - started,
                                     f"timed out after {task.timeout_s:g} s (its Dask worker was restarted)")
 
     def close(self) -> None:

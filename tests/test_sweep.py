@@ -325,3 +325,20 @@ def test_dask_local_cluster_gives_the_local_results(tmp_path):
     assert remote.loc[crashed, "error"].str.contains("killed its Dask worker").all(), remote["error"]
     ok = local[~crashed].set_index("key")
     pd.testing.assert_series_equal(remote[~crashed].set_index("key")["mse_force"].loc[ok.index], ok["mse_force"])
+
+
+def test_dask_a_hanging_case_times_out_its_worker_is_restarted_and_the_others_finish(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    path = write_sweep(tmp_path / "s.toml", f'[grid]\nenv_stiffness = [{HANG}, 1000.0, 1100.0]\n')
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as lc:
+        with distributed.Client(lc) as client:
+            # 20 s: a case on a restarted worker loads its FMU anew, which takes seconds on a loaded machine
+            df = run_sweep(path, tmp_path / "dask", scheduler=client, timeout_s=20.0,
+                           controller_factory=faulty_controllers, progress=False)
+    hung = df["env_stiffness"] == HANG
+    assert df.loc[hung, "status"].tolist() == ["failed"], df
+    assert "timed out after 20 s" in df.loc[hung, "error"].iloc[0]
+    assert set(df.loc[~hung, "status"]) <= {"ok", "flagged"}, df[["env_stiffness", "status", "error"]].to_dict()
