@@ -14,7 +14,7 @@ returns the per-step function; ``reset`` returns to Instantiated; ``terminate`` 
 from __future__ import annotations
 
 import os
-from ctypes import byref
+from ctypes import byref, c_bool, c_double, c_int, c_size_t, c_void_p
 from typing import Callable, Sequence
 
 import fmpy
@@ -47,6 +47,21 @@ def logging_callbacks(on_log):
     callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
     callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
     return callbacks
+
+
+def _raw(fmu, name: str):
+    """The FMI function ``name`` of fmpy's loaded library without its Python wrapper and argument conversion: the
+    per-step calls pass ready-made ctypes arguments and check the status themselves (a third of the plant's step
+    went into fmpy's wrappers)."""
+    function = type(getattr(fmu.dll, name))((name, fmu.dll))
+    function.restype = c_int
+    return function
+
+
+def _check(name: str, status: int) -> None:
+    """fmpy's rule: a status above Warning raises FMICallException."""
+    if status > 1:
+        raise FMICallException(function=name, status=status)
 
 
 def _text(b) -> str:
@@ -163,18 +178,19 @@ class Fmi2Backend(_Backend):
         reported to it and the outputs the FMU holds are read."""
         vin, xin, nin = self._arrays("Real", in_vrs)
         vout, xout, nout = self._arrays("Real", out_vrs)
-        fmu, comp = self._fmu, self._comp
-        set_real, get_real = fmu.fmi2SetReal, fmu.fmi2GetReal
-        do_step = _tolerating_discard(fmu.fmi2DoStep, on_discard)
+        comp, n_in, n_out, true = c_void_p(self._comp), c_size_t(nin), c_size_t(nout), c_int(1)
+        set_real, do_step, get_real = (_raw(self._fmu, f) for f in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
+        check_step = _step_check("fmi2DoStep", on_discard)
+        outputs = memoryview(xout).cast("B").cast("d") if nout else ()
 
         def step(t, h, values):
             if nin:
                 xin[:] = values
-                set_real(comp, vin, nin, xin)
-            do_step(comp, t, h, 1)
+                _check("fmi2SetReal", set_real(comp, vin, n_in, xin))
+            check_step(do_step(comp, c_double(t), c_double(h), true))
             if nout:
-                get_real(comp, vout, nout, xout)
-            return xout
+                _check("fmi2GetReal", get_real(comp, vout, n_out, xout))
+            return outputs
         return step
 
 
@@ -226,38 +242,35 @@ class Fmi3Backend(_Backend):
                 on_discard: Callable[[], None] | None = None) -> Stepper:
         vin, xin, nin = self._arrays("Float64", in_vrs)
         vout, xout, nout = self._arrays("Float64", out_vrs)
-        fmu, comp = self._fmu, self._comp
-        set_f64, get_f64 = fmu.fmi3SetFloat64, fmu.fmi3GetFloat64
-        do_step = _tolerating_discard(fmu.fmi3DoStep, on_discard)
+        comp, n_in, n_out, true = c_void_p(self._comp), c_size_t(nin), c_size_t(nout), c_bool(True)
+        set_f64, do_step, get_f64 = (_raw(self._fmu, f) for f in ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"))
+        check_step = _step_check("fmi3DoStep", on_discard)
         event, terminate, early, last = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64()
         refs = (byref(event), byref(terminate), byref(early), byref(last))
+        outputs = memoryview(xout).cast("B").cast("d") if nout else ()
 
         def step(t, h, values):
             if nin:
                 xin[:] = values
-                set_f64(comp, vin, nin, xin, nin)
-            do_step(comp, t, h, True, *refs)
+                _check("fmi3SetFloat64", set_f64(comp, vin, n_in, xin, n_in))
+            check_step(do_step(comp, c_double(t), c_double(h), true, *refs))
             if terminate.value:
                 raise StepRefused("fmi3DoStep returned terminateSimulation = true")
             if nout:
-                get_f64(comp, vout, nout, xout, nout)
-            return xout
+                _check("fmi3GetFloat64", get_f64(comp, vout, n_out, xout, n_out))
+            return outputs
         return step
 
 
-def _tolerating_discard(do_step, on_discard: Callable[[], None] | None):
-    """fmpy's doStep, which raises on Discard; with ``on_discard``, a Discard calls it instead."""
-    if on_discard is None:
-        return do_step
-
-    def tolerant(*args):
-        try:
-            do_step(*args)
-        except FMICallException as e:
-            if e.status != 2:  # fmi2Discard = fmi3Discard = 2
-                raise
+def _step_check(name: str, on_discard: Callable[[], None] | None) -> Callable[[int], None]:
+    """The doStep status check: :func:`_check`, except that with ``on_discard`` a Discard calls it instead of
+    raising."""
+    def check(status: int) -> None:
+        if status == 2 and on_discard is not None:  # fmi2Discard = fmi3Discard = 2
             on_discard()
-    return tolerant
+        elif status > 1:
+            raise FMICallException(function=name, status=status)
+    return check
 
 
 class StepRefused(RuntimeError):
