@@ -13,7 +13,8 @@
   y2 = 0.24 m at (0.49, 0.025) m, beyond its 0.2 m half stroke; the rig's frame is not Table 3's), so the circle is
   run about the section 7.2 pose (0.35, -0.005) m, where rest pressures exist all around it.
 
-Every case is one scenario (scenarios/herzig_disturbance.toml plus overrides) run through :data:`run_sweep`; the
+Every case is one scenario (scenarios/herzig_disturbance.toml plus overrides) in a sweep file DIR/sweeps/*.toml
+run by the sweep engine (:func:`cosim.sweep.run_sweep`: resumable, so a second run into DIR reruns nothing); the
 report DIR/report.html (cosim.report_html) holds the Table 4 analogue with the paper's numbers alongside, the
 figures and a verdict per claim.
 """
@@ -26,9 +27,6 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping
 
-# The sweep engine (issue 7) is on branch `sweep`; until it is in main the cases run through run_cases, which takes
-# the same files and returns the same table. Once it lands: `from .sweep import run_sweep`.
-from .study_herzig_cases import run_cases as run_sweep
 
 __all__ = ["PAPER_TABLE4", "DIRECTIONS", "run_study", "add_arguments", "main"]
 
@@ -110,12 +108,22 @@ def _tracking_overrides(name: str, quick: bool) -> tuple[dict[str, Any], dict[st
     return overrides, task
 
 
-def _write_sweep(path: Path, overrides: Mapping[str, Any], grid: Mapping[str, list]) -> Path:
+RAN = ("ok", "flagged")
+"""Statuses of a case that ran to the end (a flagged run has its metrics and a flag, cosim.metrics.status_flags)."""
+
+
+def _run_sweep(out: Path, name: str, overrides: Mapping[str, Any], grid: Mapping[str, list], workers: int | None):
+    """The sweep file DIR/sweeps/<name>.toml through cosim.sweep.run_sweep into DIR/<name>/, traces kept; its
+    table with a ``trace`` column (the case's trace.csv)."""
+    from .sweep import run_sweep
     from .toml_writer import dumps_toml
 
+    path = out / "sweeps" / f"{name}.toml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(dumps_toml({"base": BASE, **overrides, "grid": dict(grid)}), encoding="utf-8")
-    return path
+    df = run_sweep(path, out / name, workers=workers, traces=True, progress=True)
+    df["trace"] = [str(out / name / c / "trace.csv") for c in df["case"]]
+    return df
 
 
 def run_disturbance(out: Path, workers: int | None, stiffnesses=STIFFNESSES):
@@ -129,10 +137,7 @@ def run_disturbance(out: Path, workers: int | None, stiffnesses=STIFFNESSES):
         magnitude = DIRECTIONS[names[0]][1]
         grid = {"controller.kind": list(CONTROLLERS), "disturbance.direction_deg": [DIRECTIONS[n][0] for n in names],
                 "controller.stiffness": list(stiffnesses), "controller.damping": doubled}
-        sweep = _write_sweep(out / group / "sweep.toml", {"disturbance": {"magnitude": magnitude}}, grid)
-        df = run_sweep(sweep, out / group, workers=workers, traces=True)
-        df["group"] = group
-        frames.append(df)
+        frames.append(_run_sweep(out, group, {"disturbance": {"magnitude": magnitude}}, grid, workers))
     df = pd.concat(frames, ignore_index=True)
     by_angle = {a: n for n, (a, _) in DIRECTIONS.items()}
     df["controller"] = df["controller.kind"]
@@ -140,7 +145,6 @@ def run_disturbance(out: Path, workers: int | None, stiffnesses=STIFFNESSES):
     df["stiffness"] = df["controller.stiffness"].astype(float)
     # the swept array comes back as its TOML literal "[500.0, 1000.0]": doubled when B_cl1 is above the base's
     df["doubled"] = df["controller.damping"].map(lambda v: float(str(v).strip("[] ").split(",")[0]) > DAMPING[0])
-    df["trace"] = [str(out / g / c / "trace.csv") for g, c in zip(df["group"], df["case"])]
     return df
 
 
@@ -166,13 +170,11 @@ def run_tracking(out: Path, workers: int | None, quick: bool):
         for tag, extra, grid in (("", {}, {"controller.kind": list(CONTROLLERS)}),
                                  ("_g2", {"controller": {**task, "kind": "backstepping"}},
                                   {"controller.gains.gravity_joint2": [1.0]})):
-            sweep = _write_sweep(out / f"{name}{tag}" / "sweep.toml", {**overrides, **extra}, grid)
-            df = run_sweep(sweep, out / f"{name}{tag}", workers=workers, traces=True)
+            df = _run_sweep(out, f"{name}{tag}", {**overrides, **extra}, grid, workers)
             df["controller"] = df["controller.kind"] if not tag else GRAVITY_VARIANT
-            df["trace"] = [str(out / f"{name}{tag}" / c / "trace.csv") for c in df["case"]]
             frames.append(df)
         df = pd.concat(frames, ignore_index=True)
-        rms = [tracking_metrics(read_csv(p), task_reference(task), tuple(overrides["window"])) if s == "ok" else {}
+        rms = [tracking_metrics(read_csv(p), task_reference(task), tuple(overrides["window"])) if s in RAN else {}
                for p, s in zip(df["trace"], df["status"])]
         for key in ("rms_x", "rms_y", "rms_position", "rms_stiffness_pneu1", "rms_stiffness_pneu2"):
             df[key] = [r.get(key, math.nan) for r in rms]
@@ -335,7 +337,7 @@ def _plots(out: Path, dist, results) -> dict[str, Path]:
         fig, axes = plt.subplots(2, 2, figsize=(11, 7))
         peak = 0.1  # mm, the error axis: 1.5 times the largest error in the RMS window (the start is off-scale)
         for _, r in df.iterrows():
-            if r["status"] != "ok":
+            if r["status"] not in RAN:
                 continue
             tr = read_csv(r["trace"])
             t = tr.index.to_numpy()
@@ -381,13 +383,15 @@ def report(out: Path, dist, results, elapsed: float):
     for name, table in (("table4", t4), ("damping", damp), ("tracking", track)):
         table.to_csv(out / f"{name}.csv", index=False)
     figs = _plots(out, dist, results)
-    failed = [f"{r['case']} ({r['error']})" for frame in [dist, *(d for d, _, _ in results.values())]
-              for _, r in frame.iterrows() if r["status"] != "ok"]
+    frames = [dist, *(d for d, _, _ in results.values())]
+    failed = [f"{r['case']} ({r['error']})" for f in frames for _, r in f.iterrows() if r["status"] not in RAN]
+    flagged = [f"{r['case']} ({r['flags']})" for f in frames for _, r in f.iterrows() if r["status"] == "flagged"]
     verdict = verdicts(t4, damp, track)
     sections = [
         Section("Verdicts", paragraphs=[f"{len(dist)} disturbance cases and {len(track)} tracking runs on the "
                                         f"robot2dof FMU (1 kHz controllers) in {elapsed:.0f} s."
-                                        + (f" Failed: {'; '.join(failed)}." if failed else "")],
+                                        + (f" Failed: {'; '.join(failed)}." if failed else "")
+                                        + (f" Flagged: {'; '.join(flagged)}." if flagged else "")],
                 verdicts=verdict),
         Section("Section 7.2: closed-loop stiffness (Table 4)",
                 paragraphs=["Constant reference (0.35, -0.005) m, K_pneu = (6000, 3000) N/m, B_cl = (250, 500) N s/m; "
