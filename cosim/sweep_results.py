@@ -17,8 +17,8 @@ however it ends) and, holding it, removes what killed sweeps left (a case's stag
 result is restored, a half-written table).
 
 A case is keyed by :func:`case_key`: a hash of its resolved scenario (name and description aside), the plant FMU's
-GUID and the digest of its binaries (a rebuilt model with the same interface keeps its GUID), and the content of a
-CSV reference.  The key is what makes a rerun skip finished cases.
+GUID and the digest of its binaries (a rebuilt model with the same interface keeps its GUID), the digest of the
+shipped controllers' code (compiled libraries and Python), and the content of a CSV reference.  The key is what makes a rerun skip finished cases.
 """
 
 from __future__ import annotations
@@ -71,12 +71,27 @@ def _digest(path: str | os.PathLike, members: str = "") -> str:
     return _file_digest(p, st.st_mtime, st.st_size, members)
 
 
+_REPO = Path(__file__).resolve().parents[1]
+
+
+def _controller_code_digest() -> str:
+    """Digest of the shipped controllers' code: the compiled libraries (fmus/build/lib*.so) and the Python of
+    controllers/, so that a rebuilt or edited controller reruns its cases instead of reusing stale results."""
+    files = sorted((_REPO / "fmus" / "build").glob("lib*.so")) + sorted((_REPO / "controllers").rglob("*.py"))
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(_REPO)).encode())
+        h.update(_digest(f).encode())
+    return h.hexdigest()
+
+
 def case_key(sc: Scenario, guid: str) -> str:
     """The case's key (module docstring): 16 bytes of SHA-256, hex."""
     resolved = sc.to_dict()
     resolved.pop("name", None)
     resolved.pop("description", None)
-    content = {"scenario": resolved, "fmu_guid": guid, "fmu_binaries": _digest(sc.plant_fmu, "binaries/")}
+    content = {"scenario": resolved, "fmu_guid": guid, "fmu_binaries": _digest(sc.plant_fmu, "binaries/"),
+               "controller_code": _controller_code_digest()}
     if sc.reference and sc.reference["type"] == "csv":
         content["reference_file"] = _digest(sc.reference["path"])
     text = json.dumps(content, sort_keys=True, default=str)

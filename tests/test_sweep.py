@@ -342,3 +342,23 @@ def test_dask_a_hanging_case_times_out_its_worker_is_restarted_and_the_others_fi
     assert df.loc[hung, "status"].tolist() == ["failed"], df
     assert "timed out after 20 s" in df.loc[hung, "error"].iloc[0]
     assert set(df.loc[~hung, "status"]) <= {"ok", "flagged"}, df[["env_stiffness", "status", "error"]].to_dict()
+
+
+def test_the_case_key_changes_with_the_controllers_code(tmp_path, monkeypatch):
+    """A rebuilt controller library or an edited controller module reruns its cases (the key holds their digest)."""
+    import cosim.sweep_results as results
+
+    (tmp_path / "fmus" / "build").mkdir(parents=True)
+    (tmp_path / "controllers").mkdir()
+    lib, module = tmp_path / "fmus" / "build" / "libcontrollers.so", tmp_path / "controllers" / "smc.py"
+    lib.write_bytes(b"one")
+    module.write_text("x = 1\n")
+    monkeypatch.setattr(results, "_REPO", tmp_path)
+    sc = load_scenario(REPO / "scenarios" / "turkseven_mss.toml")
+    keys = [results.case_key(sc, "guid")]
+    lib.write_bytes(b"two")
+    keys.append(results.case_key(sc, "guid"))
+    module.write_text("x = 22\n")
+    keys.append(results.case_key(sc, "guid"))
+    assert len(set(keys)) == 3
+    assert results.case_key(sc, "guid") == keys[-1]  # and stays put while nothing changes
