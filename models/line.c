@@ -220,16 +220,25 @@ double line_wall_heat_flow(const LineParams *p, const double *x) {
     return sum;
 }
 
-/* Operator layout: per face (steady, nu_R2, shift), then per node kappa_R2. */
-size_t line_stiff_size(const LineParams *p) { return 4 * (size_t)p->segments; }
+/* Operator layout: per face (steady, nu_R2, shift), per node kappa_R2, the inlet node's decay rate
+ * inlet_conductance dp_0/dM_0 (1/s, dp_0/dM_0 = R T_0 / V_0 at fixed temperature), then the factors of
+ * (I - g L) for the last g (line_stiff_solve; g = NaN after a freeze): per face, per node, and g. */
+#define INLET_RATE(n) (4 * (size_t)(n))
+#define FACE_FACTORS(n) (INLET_RATE(n) + 1)
+#define NODE_FACTORS(n) (FACE_FACTORS(n) + (size_t)(n) * LINE_FRICTION_FACTORS)
+#define FACTORED_G(n) (NODE_FACTORS(n) + (size_t)(n) * LINE_THERMAL_FACTORS)
+size_t line_stiff_size(const LineParams *p) { return LINE_STIFF_SIZE(p->segments); }
+_Static_assert(LINE_STIFF_SIZE(1) == FACTORED_G(1) + 1, "LINE_STIFF_SIZE matches the layout");
 
-void line_stiff_freeze(const LineParams *p, const double *x, const LinePortInputs *in, double *op) {
+void line_stiff_freeze(const LineParams *p, const double *x, const LinePortInputs *in, double inlet_conductance,
+                       double *op) {
     const Geometry g = geometry_of(p);
     const int n = g.n;
     NodeState s;
     if (node_state(p, &g, x, in, &s, NULL, 0)) {
         /* not physical: no stiff part (the derivative rejects the state) */
         for (size_t i = 0; i < line_stiff_size(p); i++) op[i] = 0.0;
+        op[FACTORED_G(n)] = NAN;
         return;
     }
     for (int j = 0; j < n; j++) {
@@ -237,6 +246,8 @@ void line_stiff_freeze(const LineParams *p, const double *x, const LinePortInput
         op[3 * j] = f.steady, op[3 * j + 1] = unsteady(p) ? f.nu_R2 : 0.0, op[3 * j + 2] = f.shift;
     }
     for (int i = 0; i < n; i++) op[3 * n + i] = unsteady(p) ? kappa_R2_of(p, &g, &s, i) : 0.0;
+    op[INLET_RATE(n)] = inlet_conductance * AIR_GAS_CONSTANT * s.T[0] / g.volume[0];
+    op[FACTORED_G(n)] = NAN;
 }
 
 static inline LineFrictionFace frozen_face(const double *op, int j) {
@@ -246,6 +257,7 @@ static inline LineFrictionFace frozen_face(const double *op, int j) {
 void line_stiff_apply(const LineParams *p, const double *op, const double *v, double *Lv) {
     const int n = p->segments;
     for (int i = 0; i < n; i++) Lv[i] = 0.0;
+    Lv[0] = -op[INLET_RATE(n)] * v[0];
     if (!unsteady(p)) {
         for (int j = 0; j < n; j++) Lv[n + j] = -op[3 * j] * v[n + j];
         for (int i = 2 * n; i < n * (2 + KT + KF); i++) Lv[i] = 0.0;
@@ -259,16 +271,28 @@ void line_stiff_apply(const LineParams *p, const double *op, const double *v, do
     for (int i = 0; i < n; i++) line_thermal_apply(op[3 * n + i], v + 2 * n + i * KT, Lv + 2 * n + i * KT);
 }
 
-void line_stiff_solve(const LineParams *p, const double *op, double g, double *r) {
+/* The divisions of the blocks' eliminations depend on g only: done once per g (the stages of one step share it). */
+void line_stiff_solve(const LineParams *p, double *op, double g, double *r) {
     const int n = p->segments;
+    r[0] /= 1.0 + g * op[INLET_RATE(n)];
     if (!unsteady(p)) {
         for (int j = 0; j < n; j++) r[n + j] /= 1.0 + g * op[3 * j];
         return;
     }
+    double *face_factors = op + FACE_FACTORS(n), *node_factors = op + NODE_FACTORS(n);
+    if (op[FACTORED_G(n)] != g) {
+        for (int j = 0; j < n; j++) {
+            const LineFrictionFace f = frozen_face(op, j);
+            line_friction_factor(&f, g, face_factors + j * LINE_FRICTION_FACTORS);
+        }
+        for (int i = 0; i < n; i++) line_thermal_factor(op[3 * n + i], g, node_factors + i * LINE_THERMAL_FACTORS);
+        op[FACTORED_G(n)] = g;
+    }
     const size_t w0 = 2 * (size_t)n + (size_t)n * KT;
     for (int j = 0; j < n; j++) {
         const LineFrictionFace f = frozen_face(op, j);
-        line_friction_solve(&f, g, r + n + j, r + w0 + j * KF);
+        line_friction_solve_factored(&f, face_factors + j * LINE_FRICTION_FACTORS, g, r + n + j, r + w0 + j * KF);
     }
-    for (int i = 0; i < n; i++) line_thermal_solve(op[3 * n + i], g, r + 2 * n + i * KT);
+    for (int i = 0; i < n; i++)
+        line_thermal_solve_factored(op[3 * n + i], node_factors + i * LINE_THERMAL_FACTORS, g, r + 2 * n + i * KT);
 }

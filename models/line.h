@@ -90,11 +90,16 @@ double line_internal_energy(const LineParams *p, const double *x);
 double line_wall_heat_flow(const LineParams *p, const double *x);
 
 /* The stiff part: the per-face friction blocks and the per-node thermal blocks of the Jacobian, frozen at x (for
- * the inputs in). op holds line_stiff_size(p) doubles. apply/solve act on the line's slice of a state vector:
- * Lv = L v, and r <- (I - g L)^-1 r; L is zero on the masses. */
-size_t line_stiff_size(const LineParams *p);
-void line_stiff_freeze(const LineParams *p, const double *x, const LinePortInputs *in, double *op);
+ * the inputs in), and the inlet node's coupling to what feeds it: inlet_conductance = -d m_flow_a / d p_a
+ * (kg/(s Pa), >= 0; 0 for an imposed flow), which with the half-size inlet node makes the fastest decay of the
+ * line (e.g. 4.6e3 1/s behind an open valve at 10 m / 4 mm). op holds line_stiff_size(p) doubles. apply/solve act
+ * on the line's slice of a state vector: Lv = L v, and r <- (I - g L)^-1 r (solve keeps the factors of the last g
+ * in op); L is zero on the masses but the inlet node's. */
+#define LINE_STIFF_SIZE(segments) ((4 + LINE_FRICTION_FACTORS + LINE_THERMAL_FACTORS) * (size_t)(segments) + 2)
+size_t line_stiff_size(const LineParams *p); /* LINE_STIFF_SIZE(p->segments) */
+void line_stiff_freeze(const LineParams *p, const double *x, const LinePortInputs *in, double inlet_conductance,
+                       double *op);
 void line_stiff_apply(const LineParams *p, const double *op, const double *v, double *Lv);
-void line_stiff_solve(const LineParams *p, const double *op, double g, double *r);
+void line_stiff_solve(const LineParams *p, double *op, double g, double *r);
 
 #endif

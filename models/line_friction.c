@@ -7,6 +7,8 @@
 const double line_friction_m[LINE_FRICTION_TERMS] = {1.526, 3.707, 8.856, 22.00, 149.1};
 const double line_friction_n[LINE_FRICTION_TERMS] = {32.16, 184.0, 1039.0, 5948.0, 59746.0};
 
+static const double LOG10_15_29 = 1.18440748541232; /* log10(15.29) */
+static const double LN_10 = 2.30258509299404568;
 static const double RE_LAMINAR = 2300.0, RE_TURBULENT = 4000.0;
 
 double line_friction_reynolds(double q, double D, double mu) { return 4.0 * fabs(q) / (PI * D * mu); }
@@ -41,8 +43,11 @@ double line_friction_turbulent_shift(int law, double Re) {
     if (law == LINE_FRICTION_LAMINAR) return 0.0;
     const double w = line_friction_turbulent_weight(Re);
     if (w == 0.0) return 0.0;
-    const double kappa = log10(15.29 * pow(Re, -0.0567));
-    return w * pow(Re, kappa) / 12.86;
+    /* Re^kappa with kappa = log10(15.29) - 0.0567 log10(Re), as one exp of a log (one log, one exp: this runs per
+     * face and evaluation) */
+    const double log10_Re = log10(Re);
+    const double kappa = LOG10_15_29 - 0.0567 * log10_Re;
+    return w * exp(LN_10 * kappa * log10_Re) / 12.86;
 }
 
 double line_friction_unsteady(const LineFrictionFace *face, double q, const double *w, double *dw) {
@@ -68,17 +73,29 @@ void line_friction_apply(const LineFrictionFace *face, double vq, const double *
 /* (I - g L) z = r with b_k = 4 nu_R2 m_k, r_k = (n_k + B) nu_R2:
  *   (1 + g f + g sum b) z_q - g sum b_k z_k = r_q,   -g r_k z_q + (1 + g r_k) z_k = r_wk
  * -> z_k = (r_wk + g r_k z_q) / (1 + g r_k), and z_q (1 + g f + g sum b_k / (1 + g r_k)) = r_q + g sum b_k r_wk / (1 + g r_k).
- * The pivot is >= 1 for g >= 0: always solvable. */
-void line_friction_solve(const LineFrictionFace *face, double g, double *rq, double *rw) {
-    double pivot = 1.0 + g * face->steady, rhs = *rq, rate[LINE_FRICTION_TERMS];
+ * The pivot is >= 1 for g >= 0: always solvable. factors: 1 / (1 + g r_k), then 1 / pivot. */
+void line_friction_factor(const LineFrictionFace *face, double g, double *factors) {
+    double pivot = 1.0 + g * face->steady;
     for (int k = 0; k < LINE_FRICTION_TERMS; k++) {
-        const double b = 4.0 * face->nu_R2 * line_friction_m[k];
-        rate[k] = (line_friction_n[k] + face->shift) * face->nu_R2;
-        const double inv = 1.0 / (1.0 + g * rate[k]);
-        pivot += g * b * inv;
-        rhs += g * b * rw[k] * inv;
+        const double inv = 1.0 / (1.0 + g * (line_friction_n[k] + face->shift) * face->nu_R2);
+        pivot += g * 4.0 * face->nu_R2 * line_friction_m[k] * inv;
+        factors[k] = inv;
     }
-    const double zq = rhs / pivot;
+    factors[LINE_FRICTION_TERMS] = 1.0 / pivot;
+}
+
+void line_friction_solve_factored(const LineFrictionFace *face, const double *factors, double g, double *rq,
+                                  double *rw) {
+    double sum = 0.0;
+    for (int k = 0; k < LINE_FRICTION_TERMS; k++) sum += line_friction_m[k] * rw[k] * factors[k];
+    const double zq = (*rq + g * 4.0 * face->nu_R2 * sum) * factors[LINE_FRICTION_TERMS];
     *rq = zq;
-    for (int k = 0; k < LINE_FRICTION_TERMS; k++) rw[k] = (rw[k] + g * rate[k] * zq) / (1.0 + g * rate[k]);
+    for (int k = 0; k < LINE_FRICTION_TERMS; k++)
+        rw[k] = (rw[k] + g * (line_friction_n[k] + face->shift) * face->nu_R2 * zq) * factors[k];
+}
+
+void line_friction_solve(const LineFrictionFace *face, double g, double *rq, double *rw) {
+    double factors[LINE_FRICTION_FACTORS];
+    line_friction_factor(face, g, factors);
+    line_friction_solve_factored(face, factors, g, rq, rw);
 }

@@ -23,15 +23,27 @@ void line_thermal_apply(double kappa_R2, const double *v, double *Lv) {
 }
 
 /* (1 + g lambda_k) z_k + g (gamma - 1) c_k S = r_k with S = sum lambda_j z_j:
- * S = [sum lambda_k r_k / (1 + g lambda_k)] / [1 + g (gamma - 1) sum lambda_k c_k / (1 + g lambda_k)]. */
-void line_thermal_solve(double kappa_R2, double g, double *r) {
-    double num = 0.0, den = 1.0, inv[LINE_THERMAL_MODES];
+ * S = [sum lambda_k r_k / (1 + g lambda_k)] / [1 + g (gamma - 1) sum lambda_k c_k / (1 + g lambda_k)].
+ * factors: 1 / (1 + g lambda_k), then 1 / the denominator of S. */
+void line_thermal_factor(double kappa_R2, double g, double *factors) {
+    double den = 1.0;
     for (int k = 0; k < LINE_THERMAL_MODES; k++) {
         const double lambda = line_thermal_d[k] * kappa_R2;
-        inv[k] = 1.0 / (1.0 + g * lambda);
-        num += lambda * r[k] * inv[k];
-        den += g * (AIR_GAMMA - 1.0) * lambda * line_thermal_c[k] * inv[k];
+        factors[k] = 1.0 / (1.0 + g * lambda);
+        den += g * (AIR_GAMMA - 1.0) * lambda * line_thermal_c[k] * factors[k];
     }
-    const double S = num / den;
-    for (int k = 0; k < LINE_THERMAL_MODES; k++) r[k] = (r[k] - g * (AIR_GAMMA - 1.0) * line_thermal_c[k] * S) * inv[k];
+    factors[LINE_THERMAL_MODES] = 1.0 / den;
+}
+
+void line_thermal_solve_factored(double kappa_R2, const double *factors, double g, double *r) {
+    double num = 0.0;
+    for (int k = 0; k < LINE_THERMAL_MODES; k++) num += line_thermal_d[k] * r[k] * factors[k];
+    const double S = kappa_R2 * num * factors[LINE_THERMAL_MODES];
+    for (int k = 0; k < LINE_THERMAL_MODES; k++) r[k] = (r[k] - g * (AIR_GAMMA - 1.0) * line_thermal_c[k] * S) * factors[k];
+}
+
+void line_thermal_solve(double kappa_R2, double g, double *r) {
+    double factors[LINE_THERMAL_FACTORS];
+    line_thermal_factor(kappa_R2, g, factors);
+    line_thermal_solve_factored(kappa_R2, factors, g, r);
 }

@@ -33,5 +33,9 @@ void line_thermal_rates(double kappa_R2, double a, const double *theta, double *
  * apply: Lv = L v. solve: r <- (I - g L)^-1 r in O(K) (diagonal plus rank one, Sherman-Morrison). */
 void line_thermal_apply(double kappa_R2, const double *v, double *Lv);
 void line_thermal_solve(double kappa_R2, double g, double *r);
+/* The same solve in two parts (as line_friction_factor): the divisions once per g (LINE_THERMAL_FACTORS doubles). */
+#define LINE_THERMAL_FACTORS (LINE_THERMAL_MODES + 1)
+void line_thermal_factor(double kappa_R2, double g, double *factors);
+void line_thermal_solve_factored(double kappa_R2, const double *factors, double g, double *r);
 
 #endif

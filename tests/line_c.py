@@ -37,7 +37,7 @@ for name, res, args in [
     ("line_internal_energy", d, [ctypes.POINTER(LineParams), P]),
     ("line_wall_heat_flow", d, [ctypes.POINTER(LineParams), P]),
     ("line_stiff_size", ctypes.c_size_t, [ctypes.POINTER(LineParams)]),
-    ("line_stiff_freeze", None, [ctypes.POINTER(LineParams), P, ctypes.POINTER(LinePortInputs), P]),
+    ("line_stiff_freeze", None, [ctypes.POINTER(LineParams), P, ctypes.POINTER(LinePortInputs), d, P]),
     ("line_stiff_apply", None, [ctypes.POINTER(LineParams), P, P, P]),
     ("line_stiff_solve", None, [ctypes.POINTER(LineParams), P, d, P]),
     ("line_friction_coefficient", d, [i, d, d, d, d]),
@@ -94,9 +94,10 @@ class Line:
     def heat(self, x):
         return lib.line_wall_heat_flow(ctypes.byref(self.p), vec(x))
 
-    def operator(self, x, p_b=1e5, T_b=293.15):
+    def operator(self, x, p_b=1e5, T_b=293.15, inlet_conductance=0.0):
         op = (d * lib.line_stiff_size(ctypes.byref(self.p)))()
-        lib.line_stiff_freeze(ctypes.byref(self.p), vec(x), ctypes.byref(LinePortInputs(0.0, 293.15, p_b, T_b)), op)
+        lib.line_stiff_freeze(ctypes.byref(self.p), vec(x), ctypes.byref(LinePortInputs(0.0, 293.15, p_b, T_b)),
+                              inlet_conductance, op)
         return op
 
     def apply(self, op, v):

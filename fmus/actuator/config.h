@@ -12,7 +12,7 @@
     "pushing a spring-mass environment (Turkseven & Ueda 2017). Pressures absolute."
 #define MODEL_STATES (2 * LINE_STATES_PER_SEGMENT_MAX * LINE_MAX_SEGMENTS + 2 * CHAMBER_STATES + CYLINDER_LOAD_STATES + VALVE_SPOOL_STATES)
 #define MODEL_HAS_STIFF_PART
-#define MODEL_STIFF_SIZE (2 * 4 * LINE_MAX_SEGMENTS)
+#define MODEL_STIFF_SIZE (2 * LINE_STIFF_SIZE(LINE_MAX_SEGMENTS))
 #define MODEL_STRUCTURAL_PARAMETERS(S) S(line_a_segments) S(line_b_segments)
 #define MODEL_STATE_BLOCKS(FIXED, SIZED)                                                                          \
     SIZED("line_a.x", LINE_STATES_PER_SEGMENT_MAX, line_a_segments, "line A: the line states of line.h")  \

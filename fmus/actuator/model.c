@@ -118,6 +118,24 @@ int model_derivatives(ModelInstance *inst, double t, const double *x, double *dx
     return 0;
 }
 
+/* -d m / d p of a valve port at its line's inlet pressure (central difference; the flows are continuous in p and
+ * smooth but at the laminar/critical ratio switches): the lines' inlet coupling of the stiff operator. */
+static void valve_conductances(const Variables *v, const Assembly *a, const double *x, double *G_a, double *G_b) {
+    const double p_a = line_inlet_pressure(&a->line_a, x + a->x_line_a);
+    const double p_b = line_inlet_pressure(&a->line_b, x + a->x_line_b);
+    double unused;
+    const double opening = valve_spool(v->valve_bandwidth, v->u, x + a->x_spool, &unused);
+    const double dp_a = 1e-6 * p_a, dp_b = 1e-6 * p_b;
+    double ma_plus, mb_plus, ma_minus, mb_minus;
+    valve_port_flows(&a->valve, opening, v->p_supply, v->p_atm, p_a + dp_a, p_b + dp_b, v->T_air, v->T_air, v->T_air,
+                     &ma_plus, &mb_plus);
+    valve_port_flows(&a->valve, opening, v->p_supply, v->p_atm, p_a - dp_a, p_b - dp_b, v->T_air, v->T_air, v->T_air,
+                     &ma_minus, &mb_minus);
+    /* each port's flow depends on its own pressure only (4/3-way edges), so one perturbation serves both */
+    *G_a = fmax(0.0, -(ma_plus - ma_minus) / (2.0 * dp_a));
+    *G_b = fmax(0.0, -(mb_plus - mb_minus) / (2.0 * dp_b));
+}
+
 /* The stiff operator: line A's blocks, then line B's (line.h); zero on the chambers, cylinder and spool. */
 int model_stiff_freeze(ModelInstance *inst, double t, const double *x) {
     (void)t;
@@ -129,11 +147,13 @@ int model_stiff_freeze(ModelInstance *inst, double t, const double *x) {
                  "T_a = %g K, T_b = %g K", cha[0], chb[0], cha[1], chb[1]);
         return 1;
     }
-    /* the valve flow does not enter the frozen blocks */
+    double G_a, G_b;
+    valve_conductances(v, &a, x, &G_a, &G_b);
+    /* the valve flow itself does not enter the frozen blocks */
     const LinePortInputs in_a = {.m_flow_a = 0.0, .T_a = v->T_air, .p_b = cha[0], .T_b = cha[1]};
     const LinePortInputs in_b = {.m_flow_a = 0.0, .T_a = v->T_air, .p_b = chb[0], .T_b = chb[1]};
-    line_stiff_freeze(&a.line_a, x + a.x_line_a, &in_a, inst->stiff_operator);
-    line_stiff_freeze(&a.line_b, x + a.x_line_b, &in_b, inst->stiff_operator + line_stiff_size(&a.line_a));
+    line_stiff_freeze(&a.line_a, x + a.x_line_a, &in_a, G_a, inst->stiff_operator);
+    line_stiff_freeze(&a.line_b, x + a.x_line_b, &in_b, G_b, inst->stiff_operator + line_stiff_size(&a.line_a));
     return 0;
 }
 

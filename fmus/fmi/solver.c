@@ -12,6 +12,10 @@
 #include <stdio.h>
 #include <string.h>
 
+#ifndef ARK_TABLEAU
+#define ARK_TABLEAU ark324
+#endif
+
 static const double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
 static const double a21 = 1.0 / 5;
 static const double a31 = 3.0 / 40, a32 = 9.0 / 40;
@@ -91,49 +95,78 @@ static int dopri_attempt(Solver *s, const SolverProblem *p, double t, const doub
     return 0;
 }
 
-/* ARK4(3)6L[2]SA (Kennedy & Carpenter 2003, Tables 3-4 of the ERK and ESDIRK parts): explicit A_E, implicit A_I with
- * diagonal gamma = 1/4 (first stage explicit), shared weights b (4th order) and embedded b^ (3rd order). */
-#define ARK_STAGES 6
-static const double ark_gamma = 0.25;
-static const double ark_c[ARK_STAGES] = {0.0, 0.5, 83.0 / 250, 31.0 / 50, 17.0 / 20, 1.0};
-static const double ark_ae[ARK_STAGES][ARK_STAGES] = {
-    {0},
-    {0.5},
-    {13861.0 / 62500, 6889.0 / 62500},
-    {-116923316275.0 / 2393684061468, -2731218467317.0 / 15368042101831, 9408046702089.0 / 11113171139209},
-    {-451086348788.0 / 2902428689909, -2682348792572.0 / 7519795681897, 12662868775082.0 / 11960479115383,
-     3355817975965.0 / 11060851509271},
-    {647845179188.0 / 3216320057751, 73281519250.0 / 8382639484533, 552539513391.0 / 3454668386233,
-     3354512671639.0 / 8306763924573, 4040.0 / 17871}};
-static const double ark_ai[ARK_STAGES][ARK_STAGES] = {
-    {0},
-    {0.25},
-    {8611.0 / 62500, -1743.0 / 31250},
-    {5012029.0 / 34652500, -654441.0 / 2922500, 174375.0 / 388108},
-    {15267082809.0 / 155376265600, -71443401.0 / 120774400, 730878875.0 / 902184768, 2285395.0 / 8070912},
-    {82889.0 / 524892, 0.0, 15625.0 / 83664, 69875.0 / 102672, -2260.0 / 8211}};
-static const double ark_b[ARK_STAGES] = {82889.0 / 524892, 0.0, 15625.0 / 83664, 69875.0 / 102672, -2260.0 / 8211, 0.25};
-static const double ark_bhat[ARK_STAGES] = {4586570599.0 / 29645900160, 0.0, 178811875.0 / 945068544,
-                                            814220225.0 / 1159782912, -3700637.0 / 11593932, 61727.0 / 225920};
+/* Additive Runge-Kutta tableaux (Kennedy & Carpenter 2003): explicit A_E, implicit ESDIRK A_I with diagonal gamma
+ * (first stage explicit, stiffly accurate: the last row of A_I is b), shared weights b and embedded b^. */
+#define ARK_STAGES_MAX 6
+typedef struct {
+    int stages;
+    double order; /* of the error estimate (the embedded method's order + 1), h^order */
+    double gamma;
+    double c[ARK_STAGES_MAX], ae[ARK_STAGES_MAX][ARK_STAGES_MAX], ai[ARK_STAGES_MAX][ARK_STAGES_MAX];
+    double b[ARK_STAGES_MAX], bhat[ARK_STAGES_MAX];
+} ArkTableau;
 
-/* Workspace: F[0..5] = f(Y_i), LY[0..5] = L Y_i, and one scratch vector (14 vectors with y). F[0] = f(t, x) on
- * entry. Stage i: Y_i = (I - h gamma L)^-1 [x + h sum_j (a_E,ij (F_j - LY_j) + a_I,ij LY_j)], and
+/* ARK4(3)6L[2]SA, Tables 3-4 of the ERK and ESDIRK parts. */
+static const ArkTableau ark436 __attribute__((unused)) = {
+    6, 4.0, 0.25,
+    {0.0, 0.5, 83.0 / 250, 31.0 / 50, 17.0 / 20, 1.0},
+    {{0},
+     {0.5},
+     {13861.0 / 62500, 6889.0 / 62500},
+     {-116923316275.0 / 2393684061468, -2731218467317.0 / 15368042101831, 9408046702089.0 / 11113171139209},
+     {-451086348788.0 / 2902428689909, -2682348792572.0 / 7519795681897, 12662868775082.0 / 11960479115383,
+      3355817975965.0 / 11060851509271},
+     {647845179188.0 / 3216320057751, 73281519250.0 / 8382639484533, 552539513391.0 / 3454668386233,
+      3354512671639.0 / 8306763924573, 4040.0 / 17871}},
+    {{0},
+     {0.25},
+     {8611.0 / 62500, -1743.0 / 31250},
+     {5012029.0 / 34652500, -654441.0 / 2922500, 174375.0 / 388108},
+     {15267082809.0 / 155376265600, -71443401.0 / 120774400, 730878875.0 / 902184768, 2285395.0 / 8070912},
+     {82889.0 / 524892, 0.0, 15625.0 / 83664, 69875.0 / 102672, -2260.0 / 8211}},
+    {82889.0 / 524892, 0.0, 15625.0 / 83664, 69875.0 / 102672, -2260.0 / 8211, 0.25},
+    {4586570599.0 / 29645900160, 0.0, 178811875.0 / 945068544, 814220225.0 / 1159782912, -3700637.0 / 11593932,
+     61727.0 / 225920}};
+
+/* ARK3(2)4L[2]SA, Tables 1-2: 4 stages, 3 implicit solves and 4 evaluations per step against 5 and 6. */
+#define ARK3_GAMMA (1767732205903.0 / 4055673282236)
+static const ArkTableau ark324 __attribute__((unused)) = {
+    4, 3.0, ARK3_GAMMA,
+    {0.0, 2.0 * ARK3_GAMMA, 3.0 / 5, 1.0},
+    {{0},
+     {1767732205903.0 / 2027836641118},
+     {5535828885825.0 / 10492691773637, 788022342437.0 / 10882634858940},
+     {6485989280629.0 / 16251701735622, -4246266847089.0 / 9704473918619, 10755448449292.0 / 10357097424841}},
+    {{0},
+     {ARK3_GAMMA},
+     {2746238789719.0 / 10658868560708, -640167445237.0 / 6845629431997},
+     {1471266399579.0 / 7840856788654, -4482444167858.0 / 7529755066697, 11266239266428.0 / 11593286722821}},
+    {1471266399579.0 / 7840856788654, -4482444167858.0 / 7529755066697, 11266239266428.0 / 11593286722821,
+     ARK3_GAMMA},
+    {2756255671327.0 / 12835298489170, -10771552573575.0 / 22201958757719, 9247589265047.0 / 10645013368117,
+     2193209047091.0 / 5459859503100}};
+
+static const ArkTableau *const ark = &ARK_TABLEAU;
+
+/* Workspace: F[0..s-1] = f(Y_i), LY[0..s-1] = L Y_i, and one scratch vector (2 s + 2 vectors with y). F[0] = f(t, x)
+ * on entry. Stage i: Y_i = (I - h gamma L)^-1 [x + h sum_j (a_E,ij (F_j - LY_j) + a_I,ij LY_j)], and
  * L Y_i = (Y_i - rhs) / (h gamma) without another product. */
 static int ark_attempt(Solver *s, const SolverProblem *p, double t, const double *x, double h, double *y,
                        double *norm, double **derivative) {
     const size_t n = p->n, cap = s->capacity;
-    double *F[ARK_STAGES], *LY[ARK_STAGES];
-    for (int i = 0; i < ARK_STAGES; i++) F[i] = s->work + (size_t)i * cap, LY[i] = s->work + (size_t)(ARK_STAGES + i) * cap;
-    double *rhs = s->work + (size_t)(2 * ARK_STAGES) * cap; /* y is vector 13 (solver_advance) */
+    const int stages = ark->stages;
+    double *F[ARK_STAGES_MAX], *LY[ARK_STAGES_MAX];
+    for (int i = 0; i < stages; i++) F[i] = s->work + (size_t)i * cap, LY[i] = s->work + (size_t)(stages + i) * cap;
+    double *rhs = s->work + (size_t)(2 * stages) * cap; /* y is the last vector (solver_advance) */
     if (p->stiff_freeze(p->context, t, x)) return 1;
     p->stiff_apply(p->context, x, LY[0]);
-    const double hg = h * ark_gamma;
+    const double hg = h * ark->gamma;
     const double inv_hg = 1.0 / hg;
-    for (int stage = 1; stage < ARK_STAGES; stage++) {
-        /* one pass per earlier stage (vectorizable): rhs = x + h sum_j (a_E F_j + (a_I - a_E) LY_j) */
+    for (int stage = 1; stage < stages; stage++) {
+        /* one pass per earlier stage: rhs = x + h sum_j (a_E F_j + (a_I - a_E) LY_j) */
         memcpy(rhs, x, n * sizeof(double));
         for (int j = 0; j < stage; j++) {
-            const double ae = h * ark_ae[stage][j], ai = h * (ark_ai[stage][j] - ark_ae[stage][j]);
+            const double ae = h * ark->ae[stage][j], ai = h * (ark->ai[stage][j] - ark->ae[stage][j]);
             const double *Fj = F[j], *Lj = LY[j];
             for (size_t i = 0; i < n; i++) rhs[i] += ae * Fj[i] + ai * Lj[i];
         }
@@ -141,15 +174,20 @@ static int ark_attempt(Solver *s, const SolverProblem *p, double t, const double
         if (p->stiff_solve(p->context, hg, y)) return 1;
         double *Ls = LY[stage];
         for (size_t i = 0; i < n; i++) Ls[i] = (y[i] - rhs[i]) * inv_hg;
-        if (evaluate(s, p, t + ark_c[stage] * h, y, F[stage])) return 1;
+        if (evaluate(s, p, t + ark->c[stage] * h, y, F[stage])) return 1;
     }
+    /* y = x + h sum_j b_j F_j, and the embedded difference h sum_j (b_j - b^_j) F_j into rhs */
     memcpy(y, x, n * sizeof(double));
     memset(rhs, 0, n * sizeof(double));
-    for (int j = 0; j < ARK_STAGES; j++) {
-        const double b = h * ark_b[j], e = h * (ark_b[j] - ark_bhat[j]);
+    for (int j = 0; j < stages; j++) {
+        const double b = h * ark->b[j], e = h * (ark->b[j] - ark->bhat[j]);
         const double *Fj = F[j];
         for (size_t i = 0; i < n; i++) y[i] += b * Fj[i], rhs[i] += e * Fj[i];
     }
+    /* the embedded difference filtered through (I - h gamma L)^-1, as Radau5's estimate (Hairer & Wanner 1996,
+     * sec. IV.8): unfiltered, a stiff component's difference grows like h lambda times its (damped) error and
+     * would set the step instead of the error */
+    if (p->stiff_solve(p->context, hg, rhs)) return 1;
     *norm = error_norm(p, x, y, rhs);
     /* f at the new point, into LY[1] (free now) */
     if (evaluate(s, p, t + h, y, LY[1])) return 1;
@@ -166,7 +204,7 @@ int solver_advance(Solver *s, const SolverProblem *p, double *x, double *time, d
     }
     const int stiff = p->stiff_freeze && p->stiff_apply && p->stiff_solve;
     const StepAttempt attempt = stiff ? ark_attempt : dopri_attempt;
-    const double order = stiff ? 4.0 : 5.0; /* of the error estimate, h^order */
+    const double order = stiff ? ark->order : 5.0; /* of the error estimate, h^order */
     double *f0 = s->work, *y = s->work + (SOLVER_VECTORS - 1) * s->capacity;
     double t = *time;
     const double span = t_end - t;

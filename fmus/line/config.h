@@ -16,7 +16,7 @@
     SIZED("x", LINE_STATES_PER_SEGMENT_MAX, line_segments, "line.h: N node masses (kg), N face mass flows (kg/s), " \
           "then with line_model = 1 the N x 4 thermal modes (K) and N x 5 filtered flows (kg/s)")
 #define MODEL_HAS_STIFF_PART
-#define MODEL_STIFF_SIZE (4 * LINE_MAX_SEGMENTS)
+#define MODEL_STIFF_SIZE LINE_STIFF_SIZE(LINE_MAX_SEGMENTS)
 
 #define MODEL_CONTRACT "line"
 #define MODEL_VARIABLES(X, A)                                                                                     \

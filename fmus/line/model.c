@@ -48,7 +48,7 @@ int model_stiff_freeze(ModelInstance *inst, double t, const double *x) {
     const LineParams p = LINE_PARAMS_FROM(&inst->v, line);
     LinePortInputs in;
     if (port_inputs(inst, &in)) return 1;
-    line_stiff_freeze(&p, x, &in, inst->stiff_operator);
+    line_stiff_freeze(&p, x, &in, 0.0, inst->stiff_operator); /* port a takes an imposed flow */
     return 0;
 }
 
