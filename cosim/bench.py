@@ -7,10 +7,13 @@ a shared machine vary, ratios measured back-to-back are the numbers to quote).
 from __future__ import annotations
 
 import functools
+import os
+import platform
 import time
 from pathlib import Path
 
 import numpy as np
+from fmpy import read_model_description
 
 from . import registry
 from .blocks import Block, Port
@@ -25,13 +28,17 @@ FMU_DIR = Path(__file__).resolve().parents[1] / "fmus" / "build"
 ACTUATOR = FMU_DIR / "actuator.fmu"
 
 
-def time_actuator(segments: int, duration: float = 10.0, step: float = 1e-3, line_length: float = 10.0,
-                  amplitude: float = 0.3, frequency_hz: float = 1.0, fmu_path: Path | None = None) -> dict:
+def time_actuator(segments: int | None = None, duration: float = 10.0, step: float = 1e-3, line_length: float = 10.0,
+                  amplitude: float = 0.3, frequency_hz: float = 1.0, fmu_path: Path | None = None,
+                  line_model: int | None = None) -> dict:
     """Run the actuator FMU (co-simulation, as an FMUBlock) with every command input = amplitude sin(2 pi f t),
-    reading every output of its contract every step; return the wall time (s) and the real-time factor."""
+    reading every output of its contract every step; return the wall time (s) and the real-time factor.
+    ``segments``, ``line_model``: None keeps the FMU's defaults."""
     fmu_path = fmu_path or ACTUATOR
     contract = contract_for_fmu(fmu_path)
-    parameters = contract.expand_parameters({"line_segments": segments, "line_length": line_length})
+    chosen = {"line_segments": segments, "line_model": line_model}
+    parameters = contract.expand_parameters({"line_length": line_length,
+                                             **{k: v for k, v in chosen.items() if v is not None}})
     block = FMUBlock("bench", fmu_path, step_size=step, inputs=list(contract.commands),
                      outputs=list(contract.outputs), parameters=parameters)
     try:
@@ -173,7 +180,30 @@ def master_overhead(steps: int = 20_000, repeats: int = 5, record: bool = True) 
             "overhead_us": 1e6 * (min(runs) - min(bares)) / per, "record": record}
 
 
-def main(segments=(2, 10, 20, 40, 64), repeats: int = 3) -> None:
+def machine() -> str:
+    """Cores and load average: the ratios below are wall clock on this machine as loaded now."""
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    return f"{platform.machine()}, {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+
+
+def plant_alone(repeats: int = 3) -> dict:
+    """The issue-6 target, the actuator FMU at 10 m with its default line (target >= 100x real time), next to the
+    same loop on the cheapest plant (line_model 0, one segment): that one is what the 1 ms loop through fmpy and
+    FMUBlock costs by itself, the ceiling of any plant's ratio."""
+    default = min(time_actuator()["wall_s"] for _ in range(repeats))
+    floor = min(time_actuator(1, line_model=0)["wall_s"] for _ in range(repeats))
+    return {"default_x": 10.0 / default, "floor_x": 10.0 / floor, "default_wall_s": default, "floor_wall_s": floor}
+
+
+def main(segments=(2, 10, 20, 24, 40, 64), repeats: int = 3) -> None:
+    print(f"machine: {machine()}")
+    start = {v.name: v.start for v in read_model_description(str(ACTUATOR)).modelVariables}
+    r = plant_alone(repeats)
+    print(f"plant alone: actuator FMU, 10 m, default line (line_model {start['line_a_model']}, N = "
+          f"{start['line_a_segments']}, solver_tolerance {start['solver_tolerance']}): {r['default_x']:.0f}x real time "
+          f"(target >= 100x);\n  the same loop on a one-segment steady line: {r['floor_x']:.0f}x (the fmpy/FMUBlock "
+          f"ceiling of any plant)")
+    print()
     print("actuator FMU, 10 m line, 10 s of u = 0.3 sin(2 pi 1 Hz t), 1 ms communication step, fmpy co-simulation")
     print(f"{'N':>4} {'wall (s)':>10} {'x real time':>12} {'vs N=2':>8}")
     base = None

@@ -289,10 +289,6 @@ void line_stiff_solve(const LineParams *p, double *op, double g, double *r) {
         op[FACTORED_G(n)] = g;
     }
     const size_t w0 = 2 * (size_t)n + (size_t)n * KT;
-    for (int j = 0; j < n; j++) {
-        const LineFrictionFace f = frozen_face(op, j);
-        line_friction_solve_factored(&f, face_factors + j * LINE_FRICTION_FACTORS, g, r + n + j, r + w0 + j * KF);
-    }
-    for (int i = 0; i < n; i++)
-        line_thermal_solve_factored(op[3 * n + i], node_factors + i * LINE_THERMAL_FACTORS, g, r + 2 * n + i * KT);
+    for (int j = 0; j < n; j++) line_friction_solve_factored(face_factors + j * LINE_FRICTION_FACTORS, r + n + j, r + w0 + j * KF);
+    for (int i = 0; i < n; i++) line_thermal_solve_factored(node_factors + i * LINE_THERMAL_FACTORS, r + 2 * n + i * KT);
 }

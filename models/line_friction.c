@@ -43,11 +43,11 @@ double line_friction_turbulent_shift(int law, double Re) {
     if (law == LINE_FRICTION_LAMINAR) return 0.0;
     const double w = line_friction_turbulent_weight(Re);
     if (w == 0.0) return 0.0;
-    /* Re^kappa with kappa = log10(15.29) - 0.0567 log10(Re), as one exp of a log (one log, one exp: this runs per
-     * face and evaluation) */
-    const double log10_Re = log10(Re);
-    const double kappa = LOG10_15_29 - 0.0567 * log10_Re;
-    return w * exp(LN_10 * kappa * log10_Re) / 12.86;
+    /* Re^kappa with kappa = log10(15.29) - 0.0567 log10(Re), as exp(kappa ln Re): one log and one exp (this runs
+     * per face and evaluation) */
+    const double ln_Re = log(Re);
+    const double kappa = LOG10_15_29 - 0.0567 * ln_Re / LN_10;
+    return w * exp(kappa * ln_Re) / 12.86;
 }
 
 double line_friction_unsteady(const LineFrictionFace *face, double q, const double *w, double *dw) {
@@ -73,29 +73,33 @@ void line_friction_apply(const LineFrictionFace *face, double vq, const double *
 /* (I - g L) z = r with b_k = 4 nu_R2 m_k, r_k = (n_k + B) nu_R2:
  *   (1 + g f + g sum b) z_q - g sum b_k z_k = r_q,   -g r_k z_q + (1 + g r_k) z_k = r_wk
  * -> z_k = (r_wk + g r_k z_q) / (1 + g r_k), and z_q (1 + g f + g sum b_k / (1 + g r_k)) = r_q + g sum b_k r_wk / (1 + g r_k).
- * The pivot is >= 1 for g >= 0: always solvable. factors: 1 / (1 + g r_k), then 1 / pivot. */
+ * The pivot is >= 1 for g >= 0: always solvable. factors: 1 / (1 + g r_k), g b_k / (1 + g r_k), g r_k / (1 + g r_k)
+ * (K each), then 1 / pivot. */
 void line_friction_factor(const LineFrictionFace *face, double g, double *factors) {
+    const int K = LINE_FRICTION_TERMS;
     double pivot = 1.0 + g * face->steady;
-    for (int k = 0; k < LINE_FRICTION_TERMS; k++) {
-        const double inv = 1.0 / (1.0 + g * (line_friction_n[k] + face->shift) * face->nu_R2);
-        pivot += g * 4.0 * face->nu_R2 * line_friction_m[k] * inv;
+    for (int k = 0; k < K; k++) {
+        const double rate = (line_friction_n[k] + face->shift) * face->nu_R2;
+        const double inv = 1.0 / (1.0 + g * rate);
         factors[k] = inv;
+        factors[K + k] = g * 4.0 * face->nu_R2 * line_friction_m[k] * inv;
+        factors[2 * K + k] = g * rate * inv;
+        pivot += factors[K + k];
     }
-    factors[LINE_FRICTION_TERMS] = 1.0 / pivot;
+    factors[3 * K] = 1.0 / pivot;
 }
 
-void line_friction_solve_factored(const LineFrictionFace *face, const double *factors, double g, double *rq,
-                                  double *rw) {
-    double sum = 0.0;
-    for (int k = 0; k < LINE_FRICTION_TERMS; k++) sum += line_friction_m[k] * rw[k] * factors[k];
-    const double zq = (*rq + g * 4.0 * face->nu_R2 * sum) * factors[LINE_FRICTION_TERMS];
+void line_friction_solve_factored(const double *factors, double *rq, double *rw) {
+    const int K = LINE_FRICTION_TERMS;
+    double rhs = *rq;
+    for (int k = 0; k < K; k++) rhs += factors[K + k] * rw[k];
+    const double zq = rhs * factors[3 * K];
     *rq = zq;
-    for (int k = 0; k < LINE_FRICTION_TERMS; k++)
-        rw[k] = (rw[k] + g * (line_friction_n[k] + face->shift) * face->nu_R2 * zq) * factors[k];
+    for (int k = 0; k < K; k++) rw[k] = rw[k] * factors[k] + factors[2 * K + k] * zq;
 }
 
 void line_friction_solve(const LineFrictionFace *face, double g, double *rq, double *rw) {
     double factors[LINE_FRICTION_FACTORS];
     line_friction_factor(face, g, factors);
-    line_friction_solve_factored(face, factors, g, rq, rw);
+    line_friction_solve_factored(factors, rq, rw);
 }

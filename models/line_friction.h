@@ -63,9 +63,8 @@ void line_friction_apply(const LineFrictionFace *face, double vq, const double *
 void line_friction_solve(const LineFrictionFace *face, double g, double *rq, double *rw);
 /* The same solve in two parts, for many right-hand sides with one g (the stages of a step): the divisions once
  * (factors: LINE_FRICTION_FACTORS doubles), then line_friction_solve_factored per right-hand side. */
-#define LINE_FRICTION_FACTORS (LINE_FRICTION_TERMS + 1)
+#define LINE_FRICTION_FACTORS (3 * LINE_FRICTION_TERMS + 1)
 void line_friction_factor(const LineFrictionFace *face, double g, double *factors);
-void line_friction_solve_factored(const LineFrictionFace *face, const double *factors, double g, double *rq,
-                                  double *rw);
+void line_friction_solve_factored(const double *factors, double *rq, double *rw);
 
 #endif

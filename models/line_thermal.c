@@ -24,26 +24,31 @@ void line_thermal_apply(double kappa_R2, const double *v, double *Lv) {
 
 /* (1 + g lambda_k) z_k + g (gamma - 1) c_k S = r_k with S = sum lambda_j z_j:
  * S = [sum lambda_k r_k / (1 + g lambda_k)] / [1 + g (gamma - 1) sum lambda_k c_k / (1 + g lambda_k)].
- * factors: 1 / (1 + g lambda_k), then 1 / the denominator of S. */
+ * factors: 1 / (1 + g lambda_k), lambda_k / (1 + g lambda_k) / den (the weights of S), g (gamma - 1) c_k / (1 + g
+ * lambda_k) (K each). */
 void line_thermal_factor(double kappa_R2, double g, double *factors) {
+    const int K = LINE_THERMAL_MODES;
     double den = 1.0;
-    for (int k = 0; k < LINE_THERMAL_MODES; k++) {
+    for (int k = 0; k < K; k++) {
         const double lambda = line_thermal_d[k] * kappa_R2;
-        factors[k] = 1.0 / (1.0 + g * lambda);
-        den += g * (AIR_GAMMA - 1.0) * lambda * line_thermal_c[k] * factors[k];
+        const double inv = 1.0 / (1.0 + g * lambda);
+        factors[k] = inv;
+        factors[K + k] = lambda * inv;
+        factors[2 * K + k] = g * (AIR_GAMMA - 1.0) * line_thermal_c[k] * inv;
+        den += g * (AIR_GAMMA - 1.0) * lambda * line_thermal_c[k] * inv;
     }
-    factors[LINE_THERMAL_MODES] = 1.0 / den;
+    for (int k = 0; k < K; k++) factors[K + k] /= den;
 }
 
-void line_thermal_solve_factored(double kappa_R2, const double *factors, double g, double *r) {
-    double num = 0.0;
-    for (int k = 0; k < LINE_THERMAL_MODES; k++) num += line_thermal_d[k] * r[k] * factors[k];
-    const double S = kappa_R2 * num * factors[LINE_THERMAL_MODES];
-    for (int k = 0; k < LINE_THERMAL_MODES; k++) r[k] = (r[k] - g * (AIR_GAMMA - 1.0) * line_thermal_c[k] * S) * factors[k];
+void line_thermal_solve_factored(const double *factors, double *r) {
+    const int K = LINE_THERMAL_MODES;
+    double S = 0.0;
+    for (int k = 0; k < K; k++) S += factors[K + k] * r[k];
+    for (int k = 0; k < K; k++) r[k] = r[k] * factors[k] - factors[2 * K + k] * S;
 }
 
 void line_thermal_solve(double kappa_R2, double g, double *r) {
     double factors[LINE_THERMAL_FACTORS];
     line_thermal_factor(kappa_R2, g, factors);
-    line_thermal_solve_factored(kappa_R2, factors, g, r);
+    line_thermal_solve_factored(factors, r);
 }

@@ -34,8 +34,8 @@ void line_thermal_rates(double kappa_R2, double a, const double *theta, double *
 void line_thermal_apply(double kappa_R2, const double *v, double *Lv);
 void line_thermal_solve(double kappa_R2, double g, double *r);
 /* The same solve in two parts (as line_friction_factor): the divisions once per g (LINE_THERMAL_FACTORS doubles). */
-#define LINE_THERMAL_FACTORS (LINE_THERMAL_MODES + 1)
+#define LINE_THERMAL_FACTORS (3 * LINE_THERMAL_MODES)
 void line_thermal_factor(double kappa_R2, double g, double *factors);
-void line_thermal_solve_factored(double kappa_R2, const double *factors, double g, double *r);
+void line_thermal_solve_factored(const double *factors, double *r);
 
 #endif

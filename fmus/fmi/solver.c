@@ -2,10 +2,14 @@
  * (Gustafsson) and an error norm weighted per state by (rtol |x| + rtol * nominal); the step size is carried across
  * communication steps and the last step of each interval is shortened to land on the communication point.
  *   - explicit Dormand & Prince (1980) 5(4) with first-same-as-last, for problems without a stiff part;
- *   - additive (IMEX) ARK4(3)6L[2]SA of Kennedy & Carpenter (2003, Appl. Numer. Math. 44, 139-181) for problems with
+ *   - additive (IMEX) Runge-Kutta of Kennedy & Carpenter (2003, Appl. Numer. Math. 44, 139-181) for problems with
  *     one: the model's frozen stiff operator L (solver.h) goes through the L-stable ESDIRK tableau, f - L x through
  *     the explicit one, whose stability region is kept for the non-stiff (acoustic) modes. L is frozen at the start
- *     of each step; each implicit stage is one solve with (I - h/4 L). */
+ *     of each step; each implicit stage is one solve with (I - h gamma L). ARK3(2)4L[2]SA by default (4 stages:
+ *     per step 3 solves and 4 evaluations); ARK4(3)6L[2]SA with -DARK_TABLEAU=ark436 (6 stages: 5 and 6). On the
+ *     actuator at 10 m the third-order pair costs fewer evaluations per simulated ms at every tolerance from 1e-6
+ *     to 1e-3 (14.0 against 16.8 at 1e-6, 5.1 against 7.1 at 1e-3; sine input), its error staying far inside the
+ *     golden-trace bands at the default 1e-6. */
 #include "solver.h"
 
 #include <math.h>

@@ -7,8 +7,9 @@
  *
  * A problem with a stiff part also sets the three stiff_* hooks; the solver then uses a method that treats the
  * model's stiff operator implicitly (the hooks are the model's business: e.g. block-diagonal local Jacobians of
- * the line's friction and heat-transfer states): the additive IMEX Runge-Kutta ARK4(3)6L[2]SA. Without them the
- * explicit Dormand-Prince 5(4) is used. */
+ * the line's friction and heat-transfer states): the additive IMEX Runge-Kutta ARK3(2)4L[2]SA, with the error
+ * estimate filtered through (I - h gamma L)^-1. stiff_solve is called with one g for all solves of a step (the
+ * model may keep its factors for that g). Without the hooks the explicit Dormand-Prince 5(4) is used. */
 #ifndef SOLVER_H
 #define SOLVER_H
 
@@ -43,7 +44,7 @@ typedef struct {
 
 /* Doubles of workspace a solver for up to `capacity` states needs (every method); a constant expression, so
  * that a fixed-size instance can hold the workspace inline. */
-#define SOLVER_VECTORS 14 /* the IMEX method's; the explicit one uses 9 */
+#define SOLVER_VECTORS 14 /* enough for either IMEX tableau (2 stages + 2: 10 or 14) and the explicit method (9) */
 #define SOLVER_WORKSPACE_SIZE(capacity) (SOLVER_VECTORS * (size_t)(capacity))
 static inline size_t solver_workspace_size(size_t capacity) { return SOLVER_WORKSPACE_SIZE(capacity); }
 void solver_init(Solver *s, double *workspace, size_t capacity);
