@@ -200,7 +200,7 @@ def main(segments=(2, 10, 20, 24, 40, 64), repeats: int = 3) -> None:
     start = {v.name: v.start for v in read_model_description(str(ACTUATOR)).modelVariables}
     r = plant_alone(repeats)
     print(f"plant alone: actuator FMU, 10 m, default line (line_model {start['line_a_model']}, N = "
-          f"{start['line_a_segments']}, solver_tolerance {start['solver_tolerance']}): {r['default_x']:.0f}x real time "
+          f"{start['line_a_segments']}, solver_tolerance {float(start['solver_tolerance']):g}): {r['default_x']:.0f}x real time "
           f"(target >= 100x);\n  the same loop on a one-segment steady line: {r['floor_x']:.0f}x (the fmpy/FMUBlock "
           f"ceiling of any plant)")
     print()
