@@ -15,12 +15,18 @@ CORE_SOURCES := fmus/fmi/instance.c fmus/fmi/values.c fmus/fmi/fmustate.c fmus/f
 FMU_INPUTS = $(CORE_SOURCES) fmus/fmi/modeldescription.c $(MODEL_SOURCES) $(MODEL_HEADERS) $(BUILD)/valve_tables.h
 TEST_FMUS := stepper
 
-.PHONY: all setup fmus test-fmus test bench demo refs clean
+.PHONY: all setup browser fmus test-fmus test bench demo refs clean
 .DELETE_ON_ERROR:
 
 all: fmus
 
 setup: $(VENV)/.installed
+
+# Headless Chromium for the study-report tests (Debian's package; CI runs as root on Debian). Installed only when
+# missing; CHROMIUM=/path overrides.
+browser:
+	@command -v $${CHROMIUM:-chromium} >/dev/null 2>&1 || \
+	  (DEBIAN_FRONTEND=noninteractive apt-get -qq update && DEBIAN_FRONTEND=noninteractive apt-get -qq install -y chromium >/dev/null)
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,7 +34,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 fmus: $(FMUS:%=$(BUILD)/%.fmu) $(FMUS:%=$(BUILD)/fmi3/%.fmu) $(BUILD)/libpneumatic.so $(BUILD)/layout.json \
-	$(BUILD)/fmu_host
+	$(BUILD)/libcontrollers.so $(BUILD)/fmu_host hardware
 
 # Models that exist only for the tests (tests/fmus/): built beside, never shipped.
 test-fmus: $(TEST_FMUS:%=$(BUILD)/tests/%.fmu) $(TEST_FMUS:%=$(BUILD)/tests/fmi3/%.fmu)
@@ -75,6 +81,11 @@ $(BUILD)/libpneumatic.so: $(MODEL_SOURCES) $(MODEL_HEADERS)
 	@mkdir -p $(BUILD)
 	$(CC) $(CFLAGS) -I models -shared -Wl,-z,defs $(MODEL_SOURCES) -o $@ -lm -fvisibility=default
 
+# The force controllers' per-step code (controllers/native/) with the plant's C functions it calls, for ctypes.
+$(BUILD)/libcontrollers.so: $(wildcard controllers/native/*.c) $(wildcard controllers/native/*.h) $(MODEL_SOURCES) $(MODEL_HEADERS)
+	@mkdir -p $(BUILD)
+	$(CC) $(CFLAGS) -I models -I controllers/native -shared -Wl,-z,defs $(wildcard controllers/native/*.c) $(MODEL_SOURCES) -o $@ -lm
+
 # The model structs' layout and the headers' constants for the Python side (cosim/cstructs.py), from the headers.
 $(BUILD)/layout.json: fmus/fmi/layout.c $(MODEL_HEADERS)
 	@mkdir -p $(BUILD)
@@ -86,7 +97,39 @@ $(BUILD)/fmu_host: tests/host/fmu_host.c fmus/fmi/fmi2.h fmus/fmi/fmi3.h
 	@mkdir -p $(BUILD)
 	$(CC) -std=c99 -O2 -Wall -Wextra -Werror -I fmus/fmi tests/host/fmu_host.c -o $@ -ldl -lm
 
-test: setup fmus test-fmus
+# --- the rig (hardware/): protocol library, the rig's I/O server, the adapter's client library, their tests ---
+.PHONY: hardware
+RIG_FLAGS := -std=c99 -O2 -Wall -Wextra -Werror -I hardware
+RIG_SERVER_SOURCES := $(wildcard hardware/rig_server/*.c) hardware/protocol.c
+RIG_ADAPTER := $(BUILD)/rig_adapter.fmu $(BUILD)/fmi3/rig_adapter.fmu
+hardware: $(RIG_ADAPTER) $(BUILD)/rig_server $(BUILD)/librig.so $(BUILD)/test_protocol $(BUILD)/rig_bench
+
+# The rig adapter FMU (fmus/rig_adapter/, FMI 2.0 and 3.0) by the rules of every FMU: a step model with the
+# actuator's contract, built with the protocol client instead of the physics.
+$(RIG_ADAPTER): $(BUILD)/contract_actuator.h hardware/rig_client.c hardware/rig_client.h hardware/protocol.c \
+	hardware/protocol.h
+$(RIG_ADAPTER): MODEL_SOURCES := hardware/rig_client.c hardware/protocol.c
+$(RIG_ADAPTER): CFLAGS += -I hardware
+
+$(BUILD)/rig_server: $(RIG_SERVER_SOURCES) $(wildcard hardware/rig_server/*.h) hardware/protocol.h fmus/fmi/fmi2.h
+	@mkdir -p $(BUILD)
+	$(CC) $(RIG_FLAGS) -I fmus/fmi $(RIG_SERVER_SOURCES) -o $@ -ldl -lm
+
+# the client (the adapter's side) for ctypes: tests and bench
+$(BUILD)/librig.so: hardware/rig_client.c hardware/protocol.c hardware/rig_client.h hardware/protocol.h
+	@mkdir -p $(BUILD)
+	$(CC) $(RIG_FLAGS) -fPIC -shared -Wl,-z,defs hardware/rig_client.c hardware/protocol.c -o $@ -lm
+
+# the real-time commander of the bench and the watchdog test
+$(BUILD)/rig_bench: hardware/rig_bench.c hardware/rig_client.c hardware/protocol.c hardware/rig_client.h hardware/protocol.h
+	@mkdir -p $(BUILD)
+	$(CC) $(RIG_FLAGS) hardware/rig_bench.c hardware/rig_client.c hardware/protocol.c -o $@ -lm
+
+$(BUILD)/test_protocol: hardware/tests/test_protocol.c hardware/protocol.c hardware/protocol.h
+	@mkdir -p $(BUILD)
+	$(CC) $(RIG_FLAGS) hardware/tests/test_protocol.c hardware/protocol.c -o $@
+
+test: setup browser fmus test-fmus
 	$(PY) -m pytest -q
 
 bench: setup fmus

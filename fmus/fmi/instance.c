@@ -345,8 +345,10 @@ Status instance_do_step(ModelInstance *inst, double t, double h) {
         return instance_error(inst, "the step to %.12g s goes past stopTime = %.12g s", t + h, inst->stop_time);
     inst->time = t;
 #ifdef MODEL_HAS_DO_STEP
-    if (model_do_step(inst, t, h)) return instance_error(inst, "%s", inst->message);
+    const int stepped = model_do_step(inst, t, h);
+    if (stepped && stepped != MODEL_STEP_DISCARD) return instance_error(inst, "%s", inst->message);
     inst->time = t + h;
+    if (stepped == MODEL_STEP_DISCARD) return discard(inst, inst->message);
 #else
     const SolverProblem problem = {.derivatives = solver_derivatives, STIFF_HOOKS.context = inst, .n = inst->nx,
                                    .nominal = inst->nominal, .rtol = inst->tolerance};

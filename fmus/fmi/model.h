@@ -29,7 +29,8 @@
  *       number of states, a SIZED block rows x (value of a structural parameter), row by row. Default: one FIXED
  *       block "x" of MODEL_STATES. The core checks that the model's nx equals the declared count.
  *   #define MODEL_CONTRACT "actuator"   the plant contract (fmus/contracts/<name>.csv) the FMU implements
- *   #define MODEL_HAS_STIFF_PART        the model provides model_stiff_* (below) for the solver's stiff method
+ *   #define MODEL_HAS_STIFF_PART        the model provides model_stiff_* (below) for the solver's stiff method;
+ *   #define MODEL_STIFF_SIZE n          with it: doubles of inst->stiff_operator, where model_stiff_freeze keeps L
  *   #define MODEL_HAS_DO_STEP           a step model: Co-Simulation only, no states and no solver; the model
  *                                       implements model_do_step (e.g. an adapter to hardware)
  *   #define MODEL_HAS_TERMINATE         the model implements model_terminate (release what configure took)
@@ -95,6 +96,8 @@ struct ModelInstance {
     size_t nx;                      /* states in use: model_configure sets it */
     double time;                    /* s; the model only reads it */
     char message[MODEL_MESSAGE_SIZE]; /* why a model function returned nonzero */
+    void *model_data;               /* the model's own (the rig adapter's connection): set by model_configure,
+                                       released by model_terminate */
     /* --- the core's own --- */
     const ApiProfile *api;
     Importer importer;
@@ -113,6 +116,9 @@ struct ModelInstance {
     size_t capacity;                /* length of x, dx, nominal; the solver workspace holds this many states */
     double *x, *dx, *nominal, *work;
     Solver solver;
+#ifdef MODEL_HAS_STIFF_PART
+    double stiff_operator[MODEL_STIFF_SIZE]; /* the model's frozen stiff operator (model_stiff_freeze writes it) */
+#endif
 };
 
 /* --- implemented by each model (model.c) --- */
@@ -120,7 +126,10 @@ struct ModelInstance {
 /* Check what min/max cannot (relations between parameters), then set nx. Nonzero: message in inst->message. */
 int model_configure(ModelInstance *inst);
 #ifdef MODEL_HAS_DO_STEP
-/* Advance from t to t + h with the current inputs; write the outputs into inst->v. Nonzero: message says why. */
+/* Advance from t to t + h with the current inputs; write the outputs into inst->v. Nonzero: message says why.
+ * MODEL_STEP_DISCARD: the step did not complete as asked (a rig's measurement did not come), but the model is at
+ * t + h with its outputs held and can go on: the importer gets Discard and may call the next step. */
+#define MODEL_STEP_DISCARD 2
 int model_do_step(ModelInstance *inst, double t, double h);
 #else
 /* Initial state x[0..nx-1] and the nominal magnitude of each state (for error control). */
