@@ -17,14 +17,15 @@ Half-sizes, per signal (:class:`Tolerance`): ``dy = max(value_rel * range(y_ref)
 ``dt = max(time_rel * (t_end - t_start), time_abs)``. Defaults 2e-3 of range and of span, the values the FMI
 cross-check results are usually compared with.
 
-A comparison fails, naming the signal and the time, when a signal of the reference is missing from the run, the
-run ends (or starts) more than ``dt`` away from the reference's ends, a run value is NaN or infinite, or a value
-leaves the tube. A reference with NaN values is refused (:class:`CompareError`).
+A comparison fails, naming the signal, the time and the size of the violation, when a signal of the reference is
+missing from the run, the run ends (or starts) more than ``dt`` away from the reference's ends, a run value is NaN
+or infinite, or a value leaves the tube (a time shift larger than ``dt`` shows as values outside the tube at the
+signal's edges). A reference with NaN values is refused (:class:`CompareError`).
 
 Command line (exit status 0 pass, 1 fail, 2 bad input)::
 
-    python -m cosim compare REF.csv RUN.csv [--signals a,b] [--value-tolerance 2e-3] [--time-tolerance 2e-3]
-                            [--abs SIGNAL=VALUE ...] [--tolerances tol.toml] [--png where.png]
+    python -m cosim compare REF.csv RUN.csv [--signals a,b] [--value-rel 2e-3] [--value-abs [SIGNAL=]VALUE ...]
+                            [--time-tol SECONDS] [--tolerances tol.toml] [--plot where.png]
 """
 from __future__ import annotations
 
@@ -33,13 +34,17 @@ import csv
 import math
 import os
 import sys
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 __all__ = ["Tolerance", "CompareError", "SignalResult", "Comparison", "tube_bounds", "compare_signal",
            "compare_traces", "read_trace", "load_tolerances", "plot_comparison", "main"]
@@ -139,21 +144,41 @@ def tube_bounds(t_ref: np.ndarray, y_ref: np.ndarray, t: np.ndarray, dt: float, 
 
 @dataclass
 class SignalResult:
-    """The verdict on one signal. ``excess`` is the largest distance outside the tube in units of dy (0 inside)."""
+    """The verdict on one signal.
+
+    ``ratio``: the largest distance of the run from the reference's window envelope (the tube without its value
+    band) in units of dy, so the run passes in value when ``ratio <= 1``; ``excess = max(ratio - 1, 0)``.
+    ``worst_time`` (s) and ``worst_beyond`` (signal unit) say where the run is farthest outside and by how much.
+    """
 
     name: str
     ok: bool
     problem: str = ""
     dt: float = math.nan
     dy: float = math.nan
+    ratio: float = 0.0
     excess: float = 0.0
     first_outside: float | None = None
+    worst_time: float | None = None
+    worst_beyond: float = 0.0
     points_outside: int = 0
     points_checked: int = 0
+    unit: str = ""
     times: np.ndarray | None = field(default=None, repr=False)      # where checked (s)
     values: np.ndarray | None = field(default=None, repr=False)     # run there
     lower: np.ndarray | None = field(default=None, repr=False)
     upper: np.ndarray | None = field(default=None, repr=False)
+
+    def message(self) -> str:
+        """One line naming the signal, the time and the size of the violation ("" when it passed)."""
+        if self.ok:
+            return ""
+        if self.problem:
+            return f"{self.name}: {self.problem}"
+        u = f" {self.unit}" if self.unit else ""
+        return (f"{self.name}: outside its tube by {self.worst_beyond:.4g}{u} at t = {self.worst_time:.6g} s "
+                f"({self.ratio:.3g} x dy = {self.dy:.4g}{u}, dt = {self.dt:.3g} s); {self.points_outside} of "
+                f"{self.points_checked} points outside, the first at t = {self.first_outside:.6g} s")
 
 
 @dataclass
@@ -170,18 +195,22 @@ class Comparison:
     def failed(self) -> list[SignalResult]:
         return [s for s in self.signals.values() if not s.ok]
 
+    @property
+    def problems(self) -> list[str]:
+        """One message per failed signal (:meth:`SignalResult.message`)."""
+        return [s.message() for s in self.failed]
+
     def report(self) -> str:
-        """One line per signal: verdict, tube sizes, worst excess and where."""
-        lines = [f"{'signal':<24} {'verdict':<8} {'dy':>11} {'dt (s)':>10} {'outside':>9}  worst / first time"]
+        """A table (signal, verdict, tube sizes, points outside, worst distance in dy), then one line per failure."""
+        lines = [f"{'signal':<24} {'verdict':<7} {'dy':>11} {'dt (s)':>10} {'outside':>11} {'worst/dy':>9}"]
         for s in self.signals.values():
-            if s.problem and s.points_checked == 0:
-                lines.append(f"{s.name:<24} {'FAIL':<8} {'':>11} {'':>10} {'':>9}  {s.problem}")
+            verdict = "ok" if s.ok else "FAIL"
+            if s.points_checked == 0:
+                lines.append(f"{s.name:<24} {verdict:<7} {'':>11} {'':>10} {'':>11} {'':>9}")
                 continue
-            where = f"{s.excess:.3g} dy beyond, from t = {s.first_outside:.6g} s" if not s.ok else ""
-            if s.problem:
-                where = s.problem
-            lines.append(f"{s.name:<24} {'ok' if s.ok else 'FAIL':<8} {s.dy:>11.4g} {s.dt:>10.3g} "
-                         f"{s.points_outside:>4}/{s.points_checked:<4}  {where}")
+            lines.append(f"{s.name:<24} {verdict:<7} {s.dy:>11.4g} {s.dt:>10.3g} "
+                         f"{f'{s.points_outside}/{s.points_checked}':>11} {s.ratio:>9.3g}")
+        lines += [f"FAIL {s.message()}" for s in self.failed]
         return "\n".join(lines)
 
 
@@ -205,29 +234,39 @@ def compare_signal(name: str, t_ref, y_ref, t_run, y_run, tolerance: Tolerance =
     if t_run[0] > t_ref[0] + dt:
         return replace(res, ok=False, problem=f"the run starts at t = {t_run[0]:.6g} s, the reference at "
                                               f"{t_ref[0]:.6g} s (more than dt = {dt:.3g} s later)")
-    if t_run[-1] < t_ref[-1] - dt:
+    if t_run[0] < t_ref[0] - dt:
+        return replace(res, ok=False, problem=f"the run starts at t = {t_run[0]:.6g} s, the reference at "
+                                              f"{t_ref[0]:.6g} s (more than dt = {dt:.3g} s earlier)")
+    if abs(t_run[-1] - t_ref[-1]) > dt:
         return replace(res, ok=False, problem=f"the run ends at t = {t_run[-1]:.6g} s, the reference at "
-                                              f"{t_ref[-1]:.6g} s (different length)")
+                                              f"{t_ref[-1]:.6g} s (different length: more than dt = {dt:.3g} s "
+                                              f"{'shorter' if t_run[-1] < t_ref[-1] else 'longer'})")
     nonfinite = ~np.isfinite(y_run)
     inside_range = (t_run >= t_ref[0]) & (t_run <= t_ref[-1])
     if (nonfinite & inside_range).any():
         k = int(np.argmax(nonfinite & inside_range))
         return replace(res, ok=False, points_checked=int(inside_range.sum()), points_outside=int(nonfinite.sum()),
-                       first_outside=float(t_run[k]), excess=math.inf,
-                       problem=f"the run is {y_run[k]} at t = {t_run[k]:.6g} s")
+                       first_outside=float(t_run[k]), worst_time=float(t_run[k]), excess=math.inf,
+                       ratio=math.inf, worst_beyond=math.inf,
+                       problem=f"the run is {y_run[k]} at t = {t_run[k]:.6g} s "
+                               f"({int((nonfinite & inside_range).sum())} non-finite samples)")
     # check at the run's samples in the reference's range and at the reference's samples (run interpolated)
     times = np.union1d(t_run[inside_range], t_ref)
     values = _interp(t_run, y_run, times)
     lower, upper = tube_bounds(t_ref, y_ref, times, dt, dy)
-    beyond = np.maximum(lower - values, values - upper)
-    out = beyond > 0
+    # distance from the window envelope (the tube without its value band): <= dy inside the tube
+    dev = np.maximum(np.maximum(lower + dy - values, values - upper + dy), 0.0)
+    out = dev > dy
     res.times, res.values, res.lower, res.upper = times, values, lower, upper
     res.points_checked = int(times.size)
+    k = int(np.argmax(dev))
+    res.ratio = float(dev[k] / dy)
     if out.any():
         res.ok = False
         res.points_outside = int(out.sum())
         res.first_outside = float(times[np.argmax(out)])
-        res.excess = float(beyond.max() / dy)
+        res.worst_time, res.worst_beyond = float(times[k]), float(dev[k] - dy)
+        res.excess = res.ratio - 1.0
     return res
 
 
@@ -239,16 +278,19 @@ def compare_traces(reference: pd.DataFrame, run: pd.DataFrame,
     ``tolerance``: one for all signals, or {signal: Tolerance} with key "*" for the others.
     """
     names = list(signals) if signals is not None else [str(c) for c in reference.columns]
+    units = reference.attrs.get("units", {})
     results: dict[str, SignalResult] = {}
     for name in names:
         if name not in reference.columns:
             raise CompareError(f"signal {name!r} is not in the reference (it has: {', '.join(map(str, reference.columns))})")
         tol = tolerance if isinstance(tolerance, Tolerance) else tolerance.get(name, tolerance.get("*", Tolerance()))
         if name not in run.columns:
-            results[name] = SignalResult(name, False, problem="missing from the run")
+            results[name] = SignalResult(name, False, problem="missing from the run (it has: "
+                                                              f"{', '.join(map(str, run.columns))})")
             continue
         results[name] = compare_signal(name, reference.index.to_numpy(float), reference[name].to_numpy(float),
                                        run.index.to_numpy(float), run[name].to_numpy(float), tol)
+        results[name].unit = units.get(name, "")
     return Comparison(results)
 
 
@@ -340,7 +382,7 @@ def plot_comparison(result: Comparison, path: str | os.PathLike, reference: pd.D
             ax.plot(reference.index, reference[name], "k-", lw=0.8, label="reference")
         if name in run.columns:
             ax.plot(run.index, run[name], "C0-", lw=0.8, label="run")
-        verdict = "ok" if s.ok else f"FAIL: {s.problem}" if s.problem else f"FAIL from t = {s.first_outside:.4g} s"
+        verdict = "ok" if s.ok else "FAIL " + s.message()
         unit = units.get(name, "")
         ax.set_ylabel(f"{name}" + (f" ({unit})" if unit else ""))
         ax.set_title(verdict, fontsize=9, loc="left", color="k" if s.ok else "r")
@@ -355,39 +397,63 @@ def plot_comparison(result: Comparison, path: str | os.PathLike, reference: pd.D
     return path
 
 
-def _abs_override(text: str) -> tuple[str, float]:
-    name, sep, value = text.partition("=")
+def _value_abs(text: str) -> tuple[str, float]:
+    """``VALUE`` (every signal, name "*") or ``SIGNAL=VALUE``; VALUE >= 0 in the signal's unit."""
+    name, sep, value = text.rpartition("=")
     try:
         v = float(value)
     except ValueError:
         v = math.nan
-    if not sep or not name or not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected SIGNAL=VALUE with VALUE >= 0, got {text!r}")
-    return name, v
+    if (sep and not name) or not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected VALUE or SIGNAL=VALUE with VALUE >= 0, got {text!r}")
+    return (name if sep else "*"), v
+
+
+def _non_negative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m cosim compare``: exit 0 when RUN stays in the tube of REF, 1 when it does not, 2 on bad input."""
-    p = argparse.ArgumentParser(prog="python -m cosim compare", description=__doc__.split("\n\n")[0])
-    p.add_argument("reference", help="reference CSV (time in the first column)")
+    p = argparse.ArgumentParser(
+        prog="python -m cosim compare", description=__doc__.split("\n\n")[0],
+        epilog="Tube half-height per signal: max(value_rel * range of the reference, value_abs); half-width: "
+               "--time-tol seconds (default 2e-3 of the reference's time span). Exit status: 0 every signal inside "
+               "its tube, 1 a signal failed (each failure is printed with the signal, the time and the size of the "
+               "violation), 2 bad input.")
+    p.add_argument("reference", help="reference CSV (time in s in the first column; an optional units row)")
     p.add_argument("run", help="CSV to check against it")
     p.add_argument("--signals", help="comma-separated signals to compare (default: every signal of the reference)")
-    p.add_argument("--value-tolerance", type=float, default=None, help="tube half-height, fraction of each "
-                   "signal's range (default 2e-3)")
-    p.add_argument("--time-tolerance", type=float, default=None, help="tube half-width, fraction of the time "
-                   "span (default 2e-3)")
-    p.add_argument("--abs", action="append", type=_abs_override, default=[], metavar="SIGNAL=VALUE",
-                   help="absolute floor of a signal's half-height, in its unit; repeatable")
-    p.add_argument("--tolerances", help="TOML file with [default] and [signals.NAME] tolerances")
-    p.add_argument("--png", help="write a plot of the failed signals (all when none failed) to this PNG")
+    p.add_argument("--value-rel", type=_non_negative, default=None,
+                   help="tube half-height as a fraction of each signal's range in the reference (default 2e-3)")
+    p.add_argument("--value-abs", action="append", type=_value_abs, default=[], metavar="[SIGNAL=]VALUE",
+                   help="absolute floor of the half-height, in the signal's unit: VALUE for every signal, "
+                        "SIGNAL=VALUE for one; repeatable")
+    p.add_argument("--time-tol", type=_non_negative, default=None, metavar="SECONDS",
+                   help="tube half-width in s (default 2e-3 of the reference's time span)")
+    p.add_argument("--tolerances", help="TOML file with [default] and [signals.NAME] tables (keys value_rel, "
+                   "value_abs, time_rel, time_abs); the options above override it")
+    p.add_argument("--plot", metavar="OUT.png", help="write a PNG of where signals leave their tube (the failed "
+                   "signals; every signal when none failed)")
     args = p.parse_args(argv)
     try:
         tol = load_tolerances(args.tolerances) if args.tolerances else {"*": Tolerance()}
-        for key, flag in (("value_rel", args.value_tolerance), ("time_rel", args.time_tolerance)):
-            if flag is not None:
-                tol = {k: replace(v, **{key: flag}) for k, v in tol.items()}
-        for name, value in args.abs:
-            tol[name] = replace(tol.get(name, tol["*"]), value_abs=value)
+        if args.value_rel is not None:
+            tol = {k: replace(v, value_rel=args.value_rel) for k, v in tol.items()}
+        if args.time_tol is not None:
+            tol = {k: replace(v, time_rel=0.0, time_abs=args.time_tol) for k, v in tol.items()}
+        for name, value in args.value_abs:
+            if name == "*":
+                tol = {k: replace(v, value_abs=value) for k, v in tol.items()}
+        for name, value in args.value_abs:
+            if name != "*":
+                tol[name] = replace(tol.get(name, tol["*"]), value_abs=value)
         ref, run = read_trace(args.reference), read_trace(args.run)
         signals = [s.strip() for s in args.signals.split(",") if s.strip()] if args.signals else None
         result = compare_traces(ref, run, tol, signals)
@@ -395,9 +461,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(result.report())
-    if args.png:
-        plot_comparison(result, args.png, ref, run)
-        print(f"wrote {args.png}", file=sys.stderr)
+    if args.plot:
+        plot_comparison(result, args.plot, ref, run)
+        print(f"wrote {args.plot}", file=sys.stderr)
     n_bad = len(result.failed)
     print(f"{'PASS' if result.ok else 'FAIL'}: {len(result.signals) - n_bad} of {len(result.signals)} signals "
           f"inside their tube", file=sys.stderr)

@@ -6,14 +6,19 @@ plant's contract: reference, measured and truth outputs, commands, estimates, in
 :data:`DECIMATE`-th communication point (every 10 ms), 9 significant digits, with the units row of
 cosim.master.write_csv.
 
-:func:`compare` checks a new trace against a golden one and fails on
+:func:`compare` checks a new trace against a golden one with the tube comparison of :mod:`cosim.compare` (the
+same as ``python -m cosim compare``) and fails on
 
 * a signal of the golden trace missing from the new one,
-* a shorter time range or a different time grid,
-* a deviation outside the band ``|new - ref| <= RTOL * span + ATOL[unit]`` at any sample, where ``span`` is
-  ``max - min`` of the signal in the golden trace.
+* a different time range (start or end),
+* a NaN or infinite value,
+* a value outside the tube: half-height ``dy = max(RTOL * span, ATOL[unit])``, where ``span`` is ``max - min``
+  of the signal in the golden trace, half-width :data:`TIME_TOL` = 0 s.
 
-Tolerance and why (:data:`RTOL` = 5e-4, :data:`ATOL` = 1e-3 N, 1 Pa, 1 um, 1e-4 of the valve command): the
+Tolerance and why (:data:`RTOL` = 5e-4, :data:`ATOL` = 1e-3 N, 1 Pa, 1 um, 1e-4 of the valve command, no time
+tolerance).  Time: a golden trace and its rerun are sampled on the same communication grid ``t_k = k h`` of the
+master, computed from k (not summed), so there is no time error to absorb; a tube wider in time would only let a
+real change of phase through (1 ms of window on the 1 Hz sine hides a 0.36 degree lag).  Value: the
 runs are deterministic, so on one machine a rerun is bit-identical.  What the band must absorb is
 floating-point noise across machines, compilers, libm and NumPy versions: last-bit differences enter the
 adaptive Dormand-Prince step control of the FMU (relative tolerance 1e-6) and the controllers' arithmetic,
@@ -28,7 +33,8 @@ band on every golden scenario (:func:`sensitivity`):
   mostly 4 to 3000 times.
 
 So a change that moves any signal by more than 0.05 % of its span fails, and the noise sits at least 12
-times below that.  (Numbers as measured with the controllers of this writing; rerun ``--sensitivity`` after
+times below that.  (Measured when the band was ``RTOL * span + ATOL``; the tube's ``max`` of the two is at most
+2 times narrower, and only for nearly constant signals, where the floor is of the order of the span.)  (Numbers as measured with the controllers of this writing; rerun ``--sensitivity`` after
 changing them.)  The unit floors only matter for nearly constant signals.  The 10 m golden runs start pre-filled (as
 the turkseven scenarios), the 2 m step runs from vented lines (the filling transient); smc_10m_sine also
 runs seeded sensor noise, so it depends on NumPy's PCG64 / standard_normal stream (stable since NumPy 1.17).
@@ -43,21 +49,21 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
+from . import compare as tube
 from .contracts import load_contract
 from .run import run_scenario
 from .scenario import REPO, load_scenario
 from .signals import trace_signals
 from .trace_csv import read_csv, write_csv
 
-__all__ = ["REFS_DIR", "golden_signals", "DECIMATE", "RTOL", "ATOL", "golden_names", "run_golden", "downsample",
-           "tolerances", "compare", "Comparison", "write_golden", "read_golden", "main"]
+__all__ = ["REFS_DIR", "golden_signals", "DECIMATE", "RTOL", "ATOL", "TIME_TOL", "golden_names", "run_golden",
+           "downsample", "tolerances", "compare", "write_golden", "read_golden", "main"]
 
 REFS_DIR = REPO / "tests" / "refs"
 DECIMATE = 10
@@ -66,7 +72,11 @@ RTOL = 5e-4
 """Allowed deviation as a fraction of the signal's span (max - min) in the golden trace."""
 
 ATOL = {"N": 1e-3, "Pa": 1.0, "m": 1e-6, "": 1e-4, "1": 1e-4}
-"""Allowed deviation floor by unit (added to RTOL * span); unknown units: 1e-6 of the signal's scale."""
+"""Floor of the allowed deviation by unit (the larger of it and RTOL * span); unknown units: 1e-6 of the signal's
+scale."""
+
+TIME_TOL = 0.0
+"""Half-width of the tube in time (s): none, the golden trace and the rerun share the master's grid (see above)."""
 
 
 def golden_names(refs_dir: Path = REFS_DIR) -> list[str]:
@@ -109,100 +119,31 @@ def read_golden(path: Path) -> pd.DataFrame:
     return read_csv(path)
 
 
-def tolerances(ref: pd.DataFrame, rtol: float = RTOL, atol: Mapping[str, float] = ATOL) -> dict[str, float]:
-    """Allowed absolute deviation per signal of the golden trace ``ref``."""
+def tolerances(ref: pd.DataFrame, rtol: float = RTOL, atol: Mapping[str, float] = ATOL,
+               time_tol: float = TIME_TOL) -> dict[str, tube.Tolerance]:
+    """The tube of each signal of the golden trace ``ref``: value_rel = rtol, value_abs = the unit's floor."""
     units = ref.attrs.get("units", {})
     out = {}
     for c in ref.columns:
-        x = ref[c].to_numpy(float)
-        x = x[np.isfinite(x)]
-        span = float(x.max() - x.min()) if x.size else 0.0
         floor = atol.get(units.get(c, ""), None)
         if floor is None:
+            x = ref[c].to_numpy(float)
+            x = x[np.isfinite(x)]
             floor = 1e-6 * (float(np.max(np.abs(x))) if x.size else 1.0)
-        out[c] = rtol * span + floor
+        out[c] = tube.Tolerance(value_rel=rtol, value_abs=floor, time_rel=0.0, time_abs=time_tol)
     return out
 
 
-@dataclass
-class SignalDeviation:
-    signal: str
-    max_abs: float  # largest |new - ref|
-    allowed: float
-    at_time: float
-
-    @property
-    def ratio(self) -> float:
-        return self.max_abs / self.allowed if self.allowed > 0 else math.inf
-
-    @property
-    def ok(self) -> bool:
-        return self.max_abs <= self.allowed
-
-
-@dataclass
-class Comparison:
-    """Result of :func:`compare`; ``ok`` when ``problems`` is empty."""
-
-    problems: list[str] = field(default_factory=list)
-    deviations: dict[str, SignalDeviation] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return not self.problems
-
-    def report(self) -> str:
-        lines = [f"  {'signal':<22} {'max |new - ref|':>16} {'allowed':>12} {'ratio':>8}  at t (s)"]
-        for d in self.deviations.values():
-            flag = "" if d.ok else "  <-- outside the band"
-            lines.append(f"  {d.signal:<22} {d.max_abs:>16.4g} {d.allowed:>12.4g} {d.ratio:>8.3g}  "
-                         f"{d.at_time:.3f}{flag}")
-        lines += [f"  PROBLEM: {p}" for p in self.problems]
-        return "\n".join(lines)
-
-
-def compare(new: pd.DataFrame, ref: pd.DataFrame, rtol: float = RTOL,
-            atol: Mapping[str, float] = ATOL) -> Comparison:
-    """Compare trace ``new`` (full-rate or downsampled) with golden trace ``ref`` (see the module docstring)."""
-    res = Comparison()
-    t_ref = ref.index.to_numpy(float)
-    t_new = new.index.to_numpy(float)
-    missing = [c for c in ref.columns if c not in new.columns]
-    if missing:
-        res.problems.append(f"signal(s) missing from the new trace: {', '.join(missing)}")
-    if t_new.size == 0:
-        res.problems.append("the new trace is empty")
-        return res
-    if t_new[-1] < t_ref[-1] - 1e-9:
-        res.problems.append(f"shorter time range: the new trace ends at t = {t_new[-1]:.6g} s, "
-                            f"the golden one at {t_ref[-1]:.6g} s")
-    # the golden points in the new trace (it may be full-rate)
-    idx = np.searchsorted(t_new, t_ref - 1e-9)
-    found = (idx < t_new.size) & (np.abs(t_new[np.minimum(idx, t_new.size - 1)] - t_ref) <= 1e-9)
-    if not found.all():
-        first = t_ref[~found][0]
-        if t_new[-1] >= t_ref[-1] - 1e-9:  # not a truncation: the grids differ
-            res.problems.append(f"time grid differs: golden time {first:.6g} s not in the new trace")
-    if not found.any():
-        return res
-    rows = idx[found]
-    tol = tolerances(ref, rtol, atol)
-    for c in ref.columns:
-        if c not in new.columns:
-            continue
-        r = ref[c].to_numpy(float)[found]
-        n = new[c].to_numpy(float)[rows]
-        d = np.abs(n - r)
-        bad_nan = np.isnan(n) != np.isnan(r)
-        d = np.where(np.isnan(n) & np.isnan(r), 0.0, d)
-        d = np.where(bad_nan, np.inf, d)
-        k = int(np.argmax(d))
-        dev = SignalDeviation(c, float(d[k]), tol[c], float(t_ref[found][k]))
-        res.deviations[c] = dev
-        if not dev.ok:
-            res.problems.append(f"{c}: deviates by {dev.max_abs:.4g} at t = {dev.at_time:.4g} s "
-                                f"(allowed {dev.allowed:.4g}, {dev.ratio:.3g} x the band)")
-    return res
+def compare(new: pd.DataFrame, ref: pd.DataFrame, rtol: float = RTOL, atol: Mapping[str, float] = ATOL,
+            time_tol: float = TIME_TOL) -> tube.Comparison:
+    """Tube comparison of trace ``new`` (downsampled, or full-rate: then taken at the golden trace's times) with the
+    golden trace ``ref``; see the module docstring."""
+    t_ref, t_new = ref.index.to_numpy(float), new.index.to_numpy(float)
+    if t_new.size > t_ref.size:  # full-rate: the rows at the golden times, when it has them all
+        idx = np.clip(np.searchsorted(t_new, t_ref - 1e-9), 0, t_new.size - 1)
+        if np.all(np.abs(t_new[idx] - t_ref) <= 1e-9):
+            new = new.iloc[idx]
+    return tube.compare_traces(ref, new, tolerances(ref, rtol, atol, time_tol))
 
 
 NOISE_PERTURBATIONS = (
@@ -244,8 +185,8 @@ def sensitivity(names: Sequence[str] | None = None, refs_dir: Path = REFS_DIR, o
                     rows.append((name, kind, label, math.inf, "run failed"))
                 else:
                     c = compare(downsample(new.trace, DECIMATE, golden_signals(new)), ref)
-                    worst = max(c.deviations.values(), key=lambda d: d.ratio)
-                    rows.append((name, kind, label, worst.ratio, worst.signal))
+                    worst = max(c.signals.values(), key=lambda d: d.ratio)
+                    rows.append((name, kind, label, worst.ratio, worst.name))
                 r = rows[-1]
                 print(f"{r[0]:<14} {r[1]:<7} {r[2]:<26} {r[3]:>19.3g}  {r[4]}", file=out)
     return rows
@@ -282,8 +223,9 @@ def main(names: Sequence[str] | None = None, check: bool = False, refs_dir: Path
         new = downsample(res.trace, DECIMATE, golden_signals(res))
         if csv.exists():
             cmp = compare(new, read_golden(csv))
-            status = "unchanged (within the band)" if cmp.ok else "CHANGED"
-            print(f"{name}: {status}, max deviation per signal from {_show(csv)}:")
+            status = "unchanged (inside the tube)" if cmp.ok else "CHANGED"
+            print(f"{name}: {status}, per signal against {_show(csv)} (worst/dy: the largest deviation in "
+                  "units of the tube's half-height):")
             print(cmp.report())
             failed += 0 if cmp.ok else 1
         else:

@@ -71,7 +71,12 @@ def test_value_deviation_fails_with_signal_and_time():
     assert not res.ok and [s.name for s in res.failed] == ["F"]
     s = res.signals["F"]
     assert 0.6 <= s.first_outside <= 0.61 and s.excess == pytest.approx(0.05 / s.dy - 1, rel=0.2)
-    assert res.signals["p"].ok
+    # the message names the signal, the time and the size (0.05 minus the band; the window may add up to
+    # dt * max slope = 2e-3 * 4 pi = 0.025 of envelope at the sine's flanks, so between 0.021 and 0.046 N)
+    msg = s.message()
+    assert msg.startswith("F: outside its tube by ") and " N at t = " in msg and "200 of 501 points outside" in msg
+    assert 0.021 < s.worst_beyond < 0.05 - s.dy + 1e-12 and s.worst_time >= 0.6
+    assert res.signals["p"].ok and res.signals["p"].ratio < 1e-9
 
 
 def test_time_shift_within_dt_passes_and_beyond_fails():
@@ -80,24 +85,33 @@ def test_time_shift_within_dt_passes_and_beyond_fails():
     late = trace(T, F=np.sin(2 * np.pi * 2 * (T - 10 * dt)))
     assert compare_traces(REF, early, signals=["F"]).ok
     res = compare_traces(REF, late, signals=["F"])
-    assert not res.ok and res.signals["F"].excess > 1
+    s = res.signals["F"]
+    # the shift is 10 dt: at the sine's zero crossings (slope 4 pi / s) the run is 9 dt * 4 pi = 0.23 beyond the
+    # window envelope, 56 dy
+    assert not res.ok and s.ratio > 40 and s.message().startswith("F: outside its tube by 0.2")
 
 
 def test_missing_signal_fails():
     res = compare_traces(REF, REF[["p"]])
-    assert not res.ok and res.signals["F"].problem == "missing from the run"
+    assert not res.ok and res.signals["F"].message() == "F: missing from the run (it has: p)"
+    assert res.signals["p"].ok
 
 
 def test_different_length_fails():
     res = compare_traces(REF, REF.iloc[:400])
-    assert not res.ok and "ends at" in res.signals["F"].problem
+    assert not res.ok and res.signals["F"].message() == ("F: the run ends at t = 0.798 s, the reference at 1 s "
+                                                         "(different length: more than dt = 0.002 s shorter)")
+    longer = trace(np.linspace(0, 1.01, 506), F=np.sin(2 * np.pi * 2 * np.linspace(0, 1.01, 506)))
+    assert "longer" in compare_traces(REF, longer, signals=["F"]).signals["F"].problem
+    later = trace(T + 0.01, F=REF["F"].to_numpy())
+    assert "starts at t = 0.01 s" in compare_traces(REF, later, signals=["F"]).signals["F"].problem
 
 
 def test_nan_in_run_fails_and_nan_in_reference_is_refused():
     bad = REF.copy()
     bad.iloc[100, 0] = np.nan
     res = compare_traces(REF, bad)
-    assert not res.ok and "nan" in res.signals["F"].problem
+    assert not res.ok and res.signals["F"].message() == "F: the run is nan at t = 0.2 s (1 non-finite samples)"
     with pytest.raises(CompareError, match="not finite at sample 101"):
         compare_traces(bad, REF)
 
@@ -147,10 +161,30 @@ def test_cli_exit_status_and_png(tmp_path):
     write_csv(shifted, bad)
     r = run_cli(ref, good)
     assert r.returncode == 0, r.stderr
-    r = run_cli(ref, bad, "--png", tmp_path / "where.png")
-    assert r.returncode == 1 and "p " in r.stdout and "FAIL" in r.stdout
+    assert "PASS: 2 of 2 signals" in r.stderr
+    r = run_cli(ref, bad, "--plot", tmp_path / "where.png")
+    assert r.returncode == 1 and "FAIL p: outside its tube by " in r.stdout and " N at t = 1 s" in r.stdout
     assert (tmp_path / "where.png").stat().st_size > 1000
-    r = run_cli(ref, bad, "--abs", "p=2000")  # a floor of 2 kPa covers the 1 % (<= 1.1 kPa) change
+    r = run_cli(ref, bad, "--value-abs", "p=2000")  # a floor of 2 kPa covers the 1 % (<= 1.1 kPa) change
+    assert r.returncode == 0, r.stdout
+    r = run_cli(ref, bad, "--value-abs", "1100")  # for every signal: also enough
+    assert r.returncode == 0, r.stdout
+    r = run_cli(ref, bad, "--value-rel", "0.12")  # 1.1 kPa is 11 % of p's range (1e4 Pa)
+    assert r.returncode == 0, r.stdout
+    r = run_cli(ref, bad, "--signals", "F")
     assert r.returncode == 0, r.stdout
     r = run_cli(ref, tmp_path / "nope.csv")
     assert r.returncode == 2 and "cannot read" in r.stderr
+    r = run_cli(ref, good, "--time-tol", "-1")
+    assert r.returncode == 2 and "--time-tol" in r.stderr
+
+
+def test_cli_time_tolerance_in_seconds(tmp_path):
+    # a ramp 1e4 Pa/s shifted by 5 ms: dy = 2e-3 * 1e4 = 20 Pa, 50 Pa apart: fails with the default dt (2 ms), passes
+    # with --time-tol 0.006 (6 ms * 1e4 Pa/s = 60 Pa of window)
+    ref, run = tmp_path / "ref.csv", tmp_path / "run.csv"
+    write_csv(REF[["p"]], ref)
+    write_csv(trace(T, p=1e5 + 1e4 * (T - 0.005)), run)
+    assert run_cli(ref, run).returncode == 1
+    r = run_cli(ref, run, "--time-tol", "0.006")
+    assert r.returncode == 0, r.stdout

@@ -643,23 +643,28 @@ def test_golden_comparison_logic(tmp_path):
     write_golden(ref, tmp_path / "g.csv")
     golden = read_golden(tmp_path / "g.csv")
     assert compare(ref, golden).ok
-    tol = tolerances(golden)
-    assert tol["plant.F_load"] == pytest.approx(RTOL * 20 + ATOL["N"], rel=1e-6)  # span 20 N
-    # inside the band: ok; a perturbation at one sample beyond it: fails, naming signal and time
+    tol = {c: t.sizes(golden.index.to_numpy(float), golden[c].to_numpy(float))[1] for c, t in tolerances(golden).items()}
+    assert tol["plant.F_load"] == pytest.approx(max(RTOL * 20, ATOL["N"]), rel=1e-6)  # span 20 N
+    # inside the band: ok; a perturbation at one sample beyond it: fails, naming signal, time and size
     near = ref.copy()
     near["plant.F_load"] += 0.5 * tol["plant.F_load"]
     assert compare(near, golden).ok
     bad = ref.copy()
     bad.iloc[77, bad.columns.get_loc("plant.p_chamber_a")] += 2 * tol["plant.p_chamber_a"]
     c = compare(bad, golden)
-    assert not c.ok and len(c.problems) == 1 and "plant.p_chamber_a" in c.problems[0] and "t = 0.77" in c.problems[0]
-    assert c.deviations["plant.p_chamber_a"].ratio == pytest.approx(2.0, rel=1e-3)
+    assert not c.ok and len(c.problems) == 1 and c.problems[0].startswith("plant.p_chamber_a: outside its tube by")
+    assert "at t = 0.77 s" in c.problems[0]
+    assert c.signals["plant.p_chamber_a"].ratio == pytest.approx(2.0, rel=1e-3)
     # a missing signal fails
     c = compare(ref.drop(columns=["ctrl.u"]), golden)
-    assert not c.ok and "missing" in c.problems[0] and "ctrl.u" in c.problems[0]
+    assert not c.ok and c.problems[0].startswith("ctrl.u: missing from the run")
     # a shorter time range fails
     c = compare(ref.iloc[:100], golden)
-    assert not c.ok and "shorter time range" in c.problems[0]
+    assert not c.ok and "different length" in c.problems[0]
+    # a time shift by one golden sample (10 ms) fails: no time tolerance (cosim.refs.TIME_TOL)
+    late = ref.copy()
+    late.index = late.index + 0.01
+    assert not compare(late, golden).ok
     # a NaN where the golden trace has a number fails
     nan = ref.copy()
     nan.iloc[5, 0] = np.nan
@@ -691,7 +696,7 @@ def _golden_names():
 @needs_fmu
 @pytest.mark.parametrize("name", _golden_names())
 def test_golden_trace(name):
-    """Rerun a golden scenario and compare with tests/refs/NAME.csv (band: cosim.refs.RTOL, ATOL)."""
+    """Rerun a golden scenario and compare with tests/refs/NAME.csv (tube: cosim.refs.RTOL, ATOL, TIME_TOL)."""
     from cosim.refs import REFS_DIR, compare, downsample, read_golden, run_golden
     csv = REFS_DIR / f"{name}.csv"
     assert csv.exists(), f"{csv} missing: generate it with `python -m cosim refs`"
@@ -724,7 +729,7 @@ def test_refs_command_regenerates_and_reports(tmp_path, capsys, monkeypatch):
     (tmp_path / "g1.csv").write_text("\n".join(text) + "\n")
     assert refs.main(refs_dir=tmp_path, check=True) == 1
     out = capsys.readouterr().out
-    assert "g1: CHANGED" in out and "outside the band" in out
+    assert "g1: CHANGED" in out and "FAIL plant.F_load: outside its tube by" in out
     assert refs.main(refs_dir=tmp_path) == 0
     assert refs.main(refs_dir=tmp_path, check=True) == 0
     assert refs.main(["nope"], refs_dir=tmp_path) == 2
