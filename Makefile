@@ -15,7 +15,7 @@ CORE_SOURCES := fmus/fmi/instance.c fmus/fmi/values.c fmus/fmi/fmustate.c fmus/f
 FMU_INPUTS = $(CORE_SOURCES) fmus/fmi/modeldescription.c $(MODEL_SOURCES) $(MODEL_HEADERS) $(BUILD)/valve_tables.h
 TEST_FMUS := stepper
 
-.PHONY: all setup browser fmus test-fmus test bench demo refs clean
+.PHONY: all setup browser fmus test-fmus test bench demo refs clean crosscheck
 .DELETE_ON_ERROR:
 
 all: fmus
@@ -60,9 +60,30 @@ define fmu
 	$(3)/modeldescription $(1) > $(3)/modelDescription.xml && rm $(3)/modeldescription
 	$(CC) $(CFLAGS) -I $(2) -I fmus/fmi -I models -I $(BUILD) -shared -Wl,-z,defs $(2)/model.c $(CORE_SOURCES) \
 		fmus/fmi/fmi$(1)_api.c $(MODEL_SOURCES) -o $(3)/binaries/$(call fmu_platform,$(1))/$(notdir $(2)).so -lm
-	cd $(3) && rm -f $(abspath $@).part && zip -q -r $(abspath $@).part modelDescription.xml binaries && \
-		mv $(abspath $@).part $(abspath $@)
+	$(if $(wildcard $(2)/crosscheck_ref.opt),$(call crosscheck_files,$(2),$(3)))
+	cd $(3) && rm -f $(abspath $@).part && zip -q -r $(abspath $@).part modelDescription.xml binaries \
+		$(if $(wildcard $(2)/crosscheck_ref.opt),documentation) && mv $(abspath $@).part $(abspath $@)
 endef
+
+# The FMI cross-check files of a model with fmus/<name>/crosscheck_in.csv (inputs) and crosscheck_ref.opt (the
+# settings an importer uses): <name>_in.csv, <name>_ref.opt and <name>_ref.csv, the reference result, simulated
+# here by the C host at REF_TOLERANCE (100 times tighter than the RelTol of the .opt), into the FMU's
+# documentation/ and beside the .fmu. $(call crosscheck_files,<model folder>,<output folder>)
+REF_TOLERANCE := 1e-9
+ref_opt = $$(awk -F, '$$1 == "$(2)" {print $$2}' $(1)/crosscheck_ref.opt)
+define crosscheck_files
+	@mkdir -p $(2)/documentation
+	awk -F, '$$1 == "StartTime" && $$2 + 0 != 0 {print FILENAME ": StartTime must be 0"; exit 1}' $(1)/crosscheck_ref.opt
+	cp $(1)/crosscheck_in.csv $(2)/documentation/$(notdir $(1))_in.csv
+	cp $(1)/crosscheck_ref.opt $(2)/documentation/$(notdir $(1))_ref.opt
+	$(BUILD)/fmu_host $(2) --in $(1)/crosscheck_in.csv --out $(2)/documentation/$(notdir $(1))_ref.csv \
+		--stop $(call ref_opt,$(1),StopTime) --step $(call ref_opt,$(1),StepSize) --tolerance $(REF_TOLERANCE)
+	cp $(2)/documentation/$(notdir $(1))_in.csv $(2)/documentation/$(notdir $(1))_ref.* $(dir $@)
+endef
+CROSSCHECK_FMUS := $(foreach m,$(FMUS),$(if $(wildcard fmus/$(m)/crosscheck_ref.opt),$(m)))
+$(CROSSCHECK_FMUS:%=$(BUILD)/%.fmu): $(BUILD)/%.fmu: fmus/%/crosscheck_in.csv fmus/%/crosscheck_ref.opt $(BUILD)/fmu_host
+$(CROSSCHECK_FMUS:%=$(BUILD)/fmi3/%.fmu): $(BUILD)/fmi3/%.fmu: fmus/%/crosscheck_in.csv fmus/%/crosscheck_ref.opt \
+	$(BUILD)/fmu_host
 
 $(BUILD)/%.fmu: fmus/%/config.h fmus/%/model.c fmus/fmi/fmi2_api.c $(FMU_INPUTS)
 	$(call fmu,2,fmus/$*,$(BUILD)/$*)
@@ -129,8 +150,13 @@ $(BUILD)/test_protocol: hardware/tests/test_protocol.c hardware/protocol.c hardw
 	@mkdir -p $(BUILD)
 	$(CC) $(RIG_FLAGS) hardware/tests/test_protocol.c hardware/protocol.c -o $@
 
-test: setup browser fmus test-fmus
+test: setup browser fmus test-fmus crosscheck
 	$(PY) -m pytest -q
+
+# Every FMU (FMI 2.0 and 3.0) simulated with fmpy and with the C host by its cross-check files, compared with its
+# reference result in a tube (cosim/crosscheck.py); plots of failures go to out/crosscheck/.
+crosscheck: setup fmus
+	$(PY) -m cosim.crosscheck --plots out/crosscheck
 
 bench: setup fmus
 	$(PY) -m cosim bench

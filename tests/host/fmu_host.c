@@ -36,6 +36,10 @@ static const char *usage_text =
     "  --input NAME=VALUE    set a Real input before every step\n"
     "  --stop T              stop time [s] (default 1.0)\n"
     "  --step H              communication step size [s] (default 1e-3)\n"
+    "  --tolerance RTOL      relative tolerance passed to the FMU at initialization (default: none, the FMU's own)\n"
+    "  --in FILE.csv         Real inputs over time (FMI cross-check _in.csv: a \"time\" column, then input names),\n"
+    "                        interpolated linearly at each communication point, held beyond the ends\n"
+    "  --out FILE.csv        write time and every Real output at every communication point (cross-check CSV)\n"
     "  --expect NAME>=VALUE  check the final value (also NAME<=VALUE)\n"
     "  --expect-init-error   expect the FMU to refuse the parameters (a setter or initialization returns Error\n"
     "                        or worse) together with a log message\n"
@@ -306,17 +310,18 @@ static int get_value(Fmu *fmu, const Variable *v, double *out) {
 }
 
 /* fmi2SetupExperiment + Enter/ExitInitializationMode, or fmi3Enter/ExitInitializationMode. */
-static int initialize(Fmu *fmu, double stop, const char **failed) {
+static int initialize(Fmu *fmu, double stop, double tolerance, const char **failed) {
     int s;
+    const int has_tolerance = tolerance > 0;
     if (fmu->version == 2) {
         *failed = "fmi2SetupExperiment";
-        s = fmu->f2.fmi2SetupExperiment(fmu->c, fmi2False, 0.0, 0.0, fmi2True, stop);
+        s = fmu->f2.fmi2SetupExperiment(fmu->c, has_tolerance, tolerance, 0.0, fmi2True, stop);
         if (s <= fmi2Warning) *failed = "fmi2EnterInitializationMode", s = fmu->f2.fmi2EnterInitializationMode(fmu->c);
         if (s <= fmi2Warning) *failed = "fmi2ExitInitializationMode", s = fmu->f2.fmi2ExitInitializationMode(fmu->c);
         return s;
     }
     *failed = "fmi3EnterInitializationMode";
-    s = fmu->f3.fmi3EnterInitializationMode(fmu->c, fmi3False, 0.0, 0.0, fmi3True, stop);
+    s = fmu->f3.fmi3EnterInitializationMode(fmu->c, has_tolerance, tolerance, 0.0, fmi3True, stop);
     if (s <= fmi3Warning) *failed = "fmi3ExitInitializationMode", s = fmu->f3.fmi3ExitInitializationMode(fmu->c);
     return s;
 }
@@ -349,12 +354,21 @@ typedef struct {
     const char *text;
 } Item;
 
+/* An input table (--in): rows of time and one value per column's variable. */
+typedef struct {
+    const Variable *vars[MAX_ITEMS];
+    size_t ncols, nrows;
+    double *rows; /* nrows x (1 + ncols) */
+} Table;
+
 typedef struct {
     const char *dir;
     Item sets[MAX_ITEMS], inputs[MAX_ITEMS], expects[MAX_ITEMS], prints[MAX_ITEMS];
     size_t nsets, ninputs, nexpects, nprints;
-    double stop, step;
+    double stop, step, tolerance;
     int expect_init_error, list;
+    const char *in_path, *out_path;
+    Table in;
 } Options;
 
 static int parse_number(const char *s, double *out) {
@@ -412,6 +426,9 @@ static int parse_options(int argc, char **argv, const ModelDescription *md, Opti
         i++;
         if (strcmp(a, "--stop") == 0) ok = parse_number(arg, &o->stop) && o->stop > 0;
         else if (strcmp(a, "--step") == 0) ok = parse_number(arg, &o->step) && o->step > 0;
+        else if (strcmp(a, "--tolerance") == 0) ok = parse_number(arg, &o->tolerance) && o->tolerance > 0;
+        else if (strcmp(a, "--in") == 0) o->in_path = arg;
+        else if (strcmp(a, "--out") == 0) o->out_path = arg;
         else if (o->nsets >= MAX_ITEMS || o->ninputs >= MAX_ITEMS || o->nexpects >= MAX_ITEMS || o->nprints >= MAX_ITEMS) ok = 0;
         else if (strcmp(a, "--set") == 0) ok = parse_item(md, a, arg, "=", &o->sets[o->nsets++]);
         else if (strcmp(a, "--input") == 0) ok = parse_item(md, a, arg, "=", &o->inputs[o->ninputs++]);
@@ -430,13 +447,114 @@ static int parse_options(int argc, char **argv, const ModelDescription *md, Opti
 }
 
 /* ------------------------------------------------------------------------ */
+/* Cross-check CSV files                                                    */
+
+/* Read --in: a header of quoted or bare names ("time" first, then Real inputs), then rows of numbers with
+ * non-decreasing time. Returns 0 with a message naming the file, line and column on any problem. */
+static int read_table(const char *path, const ModelDescription *md, Table *t) {
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        fprintf(stderr, "fmu_host: --in %s: %s\n", path, strerror(errno));
+        return 0;
+    }
+    char line[16384];
+    int ok = 0;
+    size_t cap = 0, lineno = 1;
+    if (!fgets(line, sizeof line, f)) {
+        fprintf(stderr, "fmu_host: --in %s: empty file\n", path);
+        goto done;
+    }
+    size_t col = 0;
+    for (char *tok = strtok(line, ",\r\n"); tok; tok = strtok(NULL, ",\r\n"), col++) {
+        while (*tok == ' ' || *tok == '"') tok++;
+        for (char *e = tok + strlen(tok); e > tok && (e[-1] == ' ' || e[-1] == '"');) *--e = 0;
+        if (col == 0) continue; /* time */
+        const Variable *v = NULL;
+        for (size_t i = 0; i < md->nvars && !v; i++)
+            if (strcmp(md->vars[i].name, tok) == 0) v = &md->vars[i];
+        if (!v || v->type != T_REAL || strcmp(v->causality, "input") != 0 || t->ncols >= MAX_ITEMS) {
+            fprintf(stderr, "fmu_host: --in %s: column %zu \"%s\" is not a Real input of the FMU\n", path, col + 1, tok);
+            goto done;
+        }
+        t->vars[t->ncols++] = v;
+    }
+    while (fgets(line, sizeof line, f)) {
+        lineno++;
+        if (strspn(line, " \r\n") == strlen(line)) continue;
+        if (t->nrows == cap) {
+            cap = cap ? 2 * cap : 256;
+            double *grown = realloc(t->rows, cap * (1 + t->ncols) * sizeof(double));
+            if (!grown) goto done;
+            t->rows = grown;
+        }
+        double *row = t->rows + t->nrows * (1 + t->ncols);
+        char *p = line;
+        for (size_t c = 0; c <= t->ncols; c++) {
+            char *end;
+            row[c] = strtod(p, &end);
+            if (end == p || !isfinite(row[c]) || (c < t->ncols && *end != ',')) {
+                fprintf(stderr, "fmu_host: --in %s: line %zu, column %zu: expected a finite number\n", path, lineno,
+                        c + 1);
+                goto done;
+            }
+            p = end + 1;
+        }
+        if (t->nrows > 0 && row[0] < row[-(long)(1 + t->ncols)]) {
+            fprintf(stderr, "fmu_host: --in %s: line %zu: time %.17g is before the previous row's\n", path, lineno,
+                    row[0]);
+            goto done;
+        }
+        t->nrows++;
+    }
+    ok = t->nrows > 0;
+    if (!ok) fprintf(stderr, "fmu_host: --in %s: no data rows\n", path);
+done:
+    fclose(f);
+    return ok;
+}
+
+/* Column c of the table at time x: linear between rows, the last row of a repeated time, held beyond the ends. */
+static double table_value(const Table *t, size_t c, double x) {
+    const size_t w = 1 + t->ncols;
+    size_t j = 0;
+    while (j < t->nrows && t->rows[j * w] <= x) j++; /* first row after x */
+    if (j == 0) return t->rows[1 + c];
+    if (j == t->nrows) return t->rows[(j - 1) * w + 1 + c];
+    const double *a = t->rows + (j - 1) * w, *b = t->rows + j * w;
+    return a[1 + c] + (x - a[0]) / (b[0] - a[0]) * (b[1 + c] - a[1 + c]);
+}
+
+/* One row of --out: time and every Real output; the header first when t is the start. */
+static int write_row(FILE *f, Fmu *fmu, const ModelDescription *md, double t, int header) {
+    if (header) {
+        fputs("\"time\"", f);
+        for (size_t i = 0; i < md->nvars; i++)
+            if (md->vars[i].type == T_REAL && strcmp(md->vars[i].causality, "output") == 0)
+                fprintf(f, ",\"%s\"", md->vars[i].name);
+        fputc('\n', f);
+    }
+    fprintf(f, "%.17g", t);
+    for (size_t i = 0; i < md->nvars; i++) {
+        const Variable *v = &md->vars[i];
+        double value;
+        if (v->type != T_REAL || strcmp(v->causality, "output") != 0) continue;
+        if (get_value(fmu, v, &value) > fmi2Warning) return 0;
+        fprintf(f, ",%.17g", value);
+    }
+    fputc('\n', f);
+    return !ferror(f);
+}
+
+/* ------------------------------------------------------------------------ */
 
 static int simulate(Fmu *fmu, const ModelDescription *md, const Options *o) {
     unsigned long before = fmu->messages;
     const char *failed = "a setter";
     int s = fmi2OK;
     for (size_t i = 0; i < o->nsets && s <= fmi2Warning; i++) s = set_value(fmu, o->sets[i].var, o->sets[i].value);
-    if (s <= fmi2Warning) s = initialize(fmu, o->stop, &failed);
+    for (size_t c = 0; c < o->in.ncols && s <= fmi2Warning; c++)
+        s = set_value(fmu, o->in.vars[c], table_value(&o->in, c, 0.0));
+    if (s <= fmi2Warning) s = initialize(fmu, o->stop, o->tolerance, &failed);
     if (o->expect_init_error) {
         if (s <= fmi2Warning) {
             fprintf(stderr, "fmu_host: expected the parameters to be refused, but initialization succeeded\n");
@@ -463,16 +581,40 @@ static int simulate(Fmu *fmu, const ModelDescription *md, const Options *o) {
     }
     long long n = (long long)(ratio + 0.5);
     if (fabs((double)n - ratio) > 1e-9 * (n > 1 ? (double)n : 1.0)) n = (long long)ceil(ratio);
+    FILE *out = NULL;
+    if (o->out_path && !(out = fopen(o->out_path, "w"))) {
+        fprintf(stderr, "fmu_host: --out %s: %s\n", o->out_path, strerror(errno));
+        finish(fmu, 1);
+        return EXIT_USAGE;
+    }
+    if (out && !write_row(out, fmu, md, 0.0, 1)) {
+        fprintf(stderr, "fmu_host: --out %s: cannot read the outputs or write at t = 0\n", o->out_path);
+        fclose(out);
+        finish(fmu, 1);
+        return EXIT_FAIL;
+    }
     for (long long k = 0; k < n; k++) {
         const double t = (double)k * o->step, t_next = k + 1 == n ? o->stop : (double)(k + 1) * o->step;
         for (size_t i = 0; i < o->ninputs && s <= fmi2Warning; i++)
             s = set_value(fmu, o->inputs[i].var, o->inputs[i].value);
+        for (size_t c = 0; c < o->in.ncols && s <= fmi2Warning; c++)
+            s = set_value(fmu, o->in.vars[c], table_value(&o->in, c, t));
         if (s <= fmi2Warning) s = do_step(fmu, t, t_next - t);
+        if (s <= fmi2Warning && out && !write_row(out, fmu, md, t_next, 0)) {
+            fprintf(stderr, "fmu_host: --out %s: cannot read the outputs or write at t = %.17g\n", o->out_path, t_next);
+            s = fmi2Error;
+        }
         if (s > fmi2Warning) {
+            if (out) fclose(out);
             fprintf(stderr, "fmu_host: doStep failed at t = %.17g (h = %.17g): %s\n", t, t_next - t, status_name(s));
             finish(fmu, 0);
             return EXIT_FAIL;
         }
+    }
+    if (out && fclose(out) != 0) {
+        fprintf(stderr, "fmu_host: --out %s: %s\n", o->out_path, strerror(errno));
+        finish(fmu, 1);
+        return EXIT_FAIL;
     }
     int rc = EXIT_OK;
     for (size_t i = 0; i < o->nprints; i++) {
@@ -523,6 +665,7 @@ int main(int argc, char **argv) {
     snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
     int rc = EXIT_USAGE;
     if (!md_read(path, &md) || !parse_options(argc, argv, &md, o)) goto out;
+    if (o->in_path && !read_table(o->in_path, &md, &o->in)) goto out;
     if (o->list) {
         printf("fmiVersion = %d.0\nmodelIdentifier = %s\nguid = %s\n", md.version, md.identifier, md.guid);
         for (size_t i = 0; i < md.nvars; i++)
@@ -556,6 +699,7 @@ int main(int argc, char **argv) {
     dlclose(lib);
 out:
     free(md.vars);
+    free(o->in.rows);
     free(o);
     free(dir);
     return rc;
