@@ -1,4 +1,4 @@
-"""Command line: ``python -m cosim {freqresp,bench,run,refs,demo,compare} ...`` (``--help`` on each)."""
+"""Command line: ``python -m cosim {freqresp,bench,run,refs,demo,compare,export-ssp} ...`` (``--help`` on each)."""
 from __future__ import annotations
 
 import argparse
@@ -185,6 +185,10 @@ def main(argv=None) -> int:
         from .compare import main as compare_main
 
         return compare_main(argv[1:])
+    if argv[:1] == ["export-ssp"]:  # its own parser (cosim/ssp.py)
+        from .ssp import main as ssp_main
+
+        return ssp_main(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -238,6 +242,8 @@ def main(argv=None) -> int:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override applied to every run")
     p.set_defaults(func=demo)
 
+    sub.add_parser("export-ssp", add_help=False, help="write the actuator's component FMUs, wiring and parameters as "
+                   "an SSP 1.0 package: python -m cosim export-ssp --out actuator.ssp --help")
     sub.add_parser("compare", add_help=False, help="tube comparison of a run's CSV with a reference CSV (exit 1 "
                    "when a signal leaves its tube): python -m cosim compare REF.csv RUN.csv --help")
 

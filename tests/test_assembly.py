@@ -1,9 +1,10 @@
 """The assembled actuator against its components co-simulated, and Co-Simulation against Model Exchange."""
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import simulate_fmu
 
 from conftest import fmu
+from cosim import assembly
 from cosim.blocks import Sine
 from cosim.fmu_block import FMUBlock
 from cosim.master import Master
@@ -15,31 +16,12 @@ COMPARED = {"p_valve_a": "line_a.port_a.p", "p_valve_b": "line_b.port_a.p", "p_c
             "mdot_valve_a": "valve.port_a.m_flow", "mdot_chamber_b": "line_b.port_b.m_flow"}
 
 
-def component_block(name, model, step, extra=None):
-    """An FMUBlock of one component with the plant parameters it declares."""
-    declared = {v.name for v in read_model_description(fmu(model)).modelVariables}
-    parameters = {k: v for k, v in {**LINE, **(extra or {})}.items() if k in declared}
-    return FMUBlock(name, fmu(model), parameters=parameters, step_size=step)
-
-
 def cosimulated_gaps(fine, stop=0.3):
     """Largest |assembled - components| / span of each compared signal, both co-simulated at step `fine` (s)."""
     m = Master()
     m.add(Sine(amplitude=0.6, frequency_hz=4.0), "u")
-    m.add(component_block("valve", "valve", fine), "valve")
-    for side in "ab":
-        m.add(component_block(f"line_{side}", "line", fine), f"line_{side}")
-        m.add(component_block(f"chamber_{side}", "chamber", fine), f"chamber_{side}")
-    m.add(component_block("cylinder", "cylinder", fine), "cylinder")
-    m.connect("u.y", "valve.u")
-    for side in "ab":
-        m.connect(f"valve.port_{side}.m_flow", f"line_{side}.port_a.m_flow")
-        m.connect(f"line_{side}.port_a.p", f"valve.port_{side}.p")
-        m.connect(f"line_{side}.port_b.m_flow", f"chamber_{side}.port.m_flow")
-        m.connect(f"chamber_{side}.port.p", f"line_{side}.port_b.p")
-        m.connect(f"chamber_{side}.port.p", f"cylinder.port_{side}.p")
-        m.connect(f"cylinder.chamber_{side}.V", f"chamber_{side}.V")
-        m.connect(f"cylinder.chamber_{side}.der_V", f"chamber_{side}.der_V")
+    assembly.add_components(m, fmu, fine, LINE)
+    m.connect("u.y", assembly.COMMAND)
     parts = m.run(stop, fine, progress=False)
     m.terminate()
 
