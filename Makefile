@@ -169,3 +169,13 @@ refs: setup fmus
 
 clean:
 	rm -rf $(BUILD) out
+
+# --- importers of other tools, for tests/test_interop.py (each test is skipped, saying so, when its tool is absent) ---
+# The Rust fmi-sim (crates.io, needs libclang for its FMI headers' bindings) into .tools/; FMI4j comes from Maven
+# Central when tests/interop/fmi4j is first built (mvn), Ecos with the test extras (pyproject.toml).
+.PHONY: interop-tools
+FMI_SIM_VERSION := 0.7.0
+interop-tools: .tools/bin/fmi-sim
+.tools/bin/fmi-sim:
+	@ls /usr/lib/llvm-*/lib/libclang.so >/dev/null 2>&1 || apt-get install -y -q libclang-dev
+	cargo install --quiet --locked fmi-sim --version $(FMI_SIM_VERSION) --root .tools
