@@ -26,7 +26,6 @@ Command line (``make crosscheck``): ``python -m cosim.crosscheck [--build fmus/b
 from __future__ import annotations
 
 import argparse
-import shutil
 import subprocess
 import sys
 import tempfile

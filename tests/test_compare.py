@@ -188,3 +188,11 @@ def test_cli_time_tolerance_in_seconds(tmp_path):
     assert run_cli(ref, run).returncode == 1
     r = run_cli(ref, run, "--time-tol", "0.006")
     assert r.returncode == 0, r.stdout
+
+
+def test_tolerance_sizes_are_the_larger_of_relative_and_absolute():
+    t, y = np.linspace(0, 2, 5), np.array([0.0, 1.0, 3.0, 1.0, 0.0])  # span 2 s, range 3
+    assert Tolerance(value_rel=0.1, time_rel=0.01).sizes(t, y) == pytest.approx((0.02, 0.3))
+    assert Tolerance(value_rel=0.1, value_abs=1.0, time_rel=0.01, time_abs=0.5).sizes(t, y) == (0.5, 1.0)
+    with pytest.raises(CompareError, match="time_abs = -1 must be a finite number >= 0"):
+        Tolerance(time_abs=-1)
