@@ -56,11 +56,19 @@ def test_fmi4j_runs_the_actuator_as_fmpy_does(tmp_path):
 
 @pytest.mark.skipif(not FMI_SIM.is_file(), reason="the Rust fmi-sim is not installed: make interop-tools "
                                                   "(cargo install fmi-sim into .tools/, needs libclang)")
-def test_fmi_sim_runs_the_actuator_as_fmpy_does(tmp_path):
+def test_fmi_sim_passes_the_cross_check_of_the_actuator(tmp_path):
+    """fmi-sim 0.7.0 fed the actuator's cross-check inputs (actuator_in.csv) over the FMU's default experiment
+    (1 s, 1 ms steps): inside the cross-check tube of actuator_ref.csv over the reference's 0.6 s."""
+    from cosim import crosscheck
+    from cosim.compare import compare_traces, read_trace
+
+    files = crosscheck.cross_check_files(fmu("actuator"))
     out = tmp_path / "fmi_sim.csv"
-    r = subprocess.run([str(FMI_SIM), "--model", str(fmu("actuator")), "--output-file", str(out),
-                        "--stop-time", repr(STOP), "--output-interval", repr(STEP), "co-simulation",
-                        "--start-values", f"u={COMMAND!r}"], capture_output=True, text=True, timeout=600)
+    r = subprocess.run([str(FMI_SIM), "--model", str(fmu("actuator")), "-i", str(files.inputs), "-o", str(out),
+                        "co-simulation"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
-    df = pd.read_csv(out, index_col=0)
-    assert_same_run(df[[c for c in df.columns if c in fmpy_run(["p_chamber_a"]).columns or c != ""]], "fmi-sim")
+    ref = read_trace(files.reference)
+    run = read_trace(out)
+    run = run[run.index <= ref.index[-1] + 1e-12]
+    c = compare_traces(ref, run, crosscheck.TOLERANCE)
+    assert c.ok, c.report()
