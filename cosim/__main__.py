@@ -1,4 +1,4 @@
-"""Command line: ``python -m cosim {freqresp,bench,run,sweep,refs,demo,study} ...`` (``--help`` on each)."""
+"""Command line: ``python -m cosim {freqresp,bench,run,sweep,refs,demo,study,compare,export-ssp} ...`` (``--help`` on each)."""
 from __future__ import annotations
 
 import argparse
@@ -198,6 +198,15 @@ def study(args) -> int:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["compare"]:  # its own parser (cosim/compare.py), also usable as python -m cosim.compare
+        from .compare import main as compare_main
+
+        return compare_main(argv[1:])
+    if argv[:1] == ["export-ssp"]:  # its own parser (cosim/ssp.py)
+        from .ssp import main as ssp_main
+
+        return ssp_main(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -277,6 +286,11 @@ def main(argv=None) -> int:
         q = studies.add_parser(name, help=text, description=text)
         importlib.import_module(module).add_arguments(q)
         q.set_defaults(func=study)
+
+    sub.add_parser("export-ssp", add_help=False, help="write the actuator's component FMUs, wiring and parameters as "
+                   "an SSP 1.0 package: python -m cosim export-ssp --out actuator.ssp --help")
+    sub.add_parser("compare", add_help=False, help="tube comparison of a run's CSV with a reference CSV (exit 1 "
+                   "when a signal leaves its tube): python -m cosim compare REF.csv RUN.csv --help")
 
     args = parser.parse_args(argv)
     try:

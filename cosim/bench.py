@@ -402,7 +402,7 @@ def _robot_section(repeats: int) -> None:
 SECTIONS = ("plant", "master", "closed-loop", "robot", "sweep", "throughput", "rig")
 
 
-def main(segments=(2, 10, 20, 40, 64), repeats: int = 3, only: Sequence[str] | None = None) -> None:
+def main(segments=(2, 10, 20, 24, 40, 64), repeats: int = 3, only: Sequence[str] | None = None) -> None:
     """Print the sections of the module docstring (``only``: those), each with the machine's load."""
     chosen = list(only or SECTIONS)
     unknown = [s for s in chosen if s not in SECTIONS]
