@@ -63,14 +63,14 @@ def test_fmpy_simulator_refuses_the_package_for_a_known_reason(package):
     initialization, so the first step gives each chamber a volume of 0 m3, which the chamber FMU refuses. This
     test documents that fmpy's simulator is not used for the comparison (Ecos is); it fails when fmpy changes.
     Run in a subprocess: once in a full `make test` the refused step ended in a segmentation fault inside
-    fmi2DoStep (not reproduced in 5 runs on its own); a crash is an FMU defect and is reported as xfail."""
+    fmi2DoStep, not reproduced since (5 runs alone; valgrind finds no invalid access in the component FMUs on all-zero
+    inputs). A crash is an FMU defect: it fails this test with the crash's traceback."""
     code = ("import sys\nfrom fmpy.ssp.simulation import simulate_ssp\n"
             "try:\n    simulate_ssp(sys.argv[1], stop_time=10 * 2e-5, step_size=2e-5)\n"
             "except Exception as e:\n    print(e)\n    sys.exit(3)\n")
     r = subprocess.run([sys.executable, "-X", "faulthandler", "-c", code, str(package)], capture_output=True,
                        text=True, timeout=300)
-    if r.returncode < 0:
-        pytest.xfail(f"fmi2DoStep crashed (signal {-r.returncode}) on the zero inputs: FMU defect\n{r.stderr[-2000:]}")
+    assert r.returncode >= 0, f"fmi2DoStep crashed (signal {-r.returncode}) on the zero inputs\n{r.stderr[-2000:]}"
     assert r.returncode == 3 and "fmi2DoStep failed" in r.stdout, (r.returncode, r.stdout, r.stderr)
 
 
