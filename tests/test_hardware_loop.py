@@ -31,8 +31,15 @@ SHORT = ["duration=3", "window=[1.0, 3.0]"]  # two periods of the 1 Hz sine afte
 QUIET = 1000  # emulator watchdog periods where the watchdog is not under test (1 s at 1 ms)
 
 
-def plant_parameters():
-    return load_scenario(SCENARIO).plant_parameters
+# The real-time runs test pacing, the watchdog and SIGINT, not the line: their emulated plant is a coarse line
+# (8 segments: 0.3 ms mean, 0.7 ms worst per 5 ms command here) so that the emulator holds its period with room to
+# spare. With the default 24 segments the emulator needed 1.6-4.6 ms mean, 5.7-7.3 ms worst per 5 ms command on
+# this 2-core machine: not real time, and the runs missed 10 deadlines in a row (README, "The rig": limits).
+REALTIME_PLANT = ["line_segments=8"]
+
+
+def plant_parameters(overrides=()):
+    return load_scenario(SCENARIO, list(overrides)).plant_parameters
 
 
 def rig(port: int, *more: str) -> list[str]:
@@ -120,7 +127,7 @@ def test_the_watchdog_applies_the_safe_command_when_the_master_is_killed(tmp_pat
     periods, 50 ms) must not trip while the commands flow, and trip once after they stop, no earlier than 10
     periods after the last command; how much later is the server's timer lateness, measured and reported by
     it, bounded here by 100 ms (twice the watchdog's time: a busy 2-core machine's scheduling delay)."""
-    with Emulator(parameters=plant_parameters(), watchdog_periods=10) as emu:
+    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=10) as emu:
         master = _master(emu.port, tmp_path / "run")
         try:
             _wait_for_commands(emu, master, 100)
@@ -141,7 +148,7 @@ def test_the_watchdog_applies_the_safe_command_when_the_master_is_killed(tmp_pat
 
 
 def test_sigint_stops_a_real_time_run_with_the_rig_safe_and_the_trace_written(tmp_path):
-    with Emulator(parameters=plant_parameters(), watchdog_periods=10) as emu:
+    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=10) as emu:
         master = _master(emu.port, tmp_path / "run")
         try:
             _wait_for_commands(emu, master, 60)
@@ -166,7 +173,7 @@ def test_sigint_stops_a_real_time_run_with_the_rig_safe_and_the_trace_written(tm
 def test_a_rig_run_is_paced_in_real_time():
     """The pacer never starts step k before k h on its clock (anchored when step 0 ends): 0.5 s of a 5 ms run
     take at least 0.495 s of wall-clock time. How much more they take is this machine's business (reported)."""
-    with Emulator(parameters=plant_parameters(), watchdog_periods=10) as emu:
+    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=10) as emu:
         r = run_scenario(load_scenario(SCENARIO, rig(emu.port, "step=0.005", "duration=0.5", "window=[0, 0.5]")),
                          None, plots=False)
     assert r.ok, r.error
