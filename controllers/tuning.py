@@ -12,6 +12,9 @@ controllers and reported: :func:`tuning_report` returns the gains with every num
        SMC: lambda = a, k = a phi;        MSS: kp1 = 2 a, ki1 = a^2.
 
    Step response 1 - e^(-a t) + a t e^(-a t): 13.5 % overshoot, within 2 % after a t = 5.4.
+   Generalised for the search of cosim.tune (rule keys pole_scale, pole_ratio; both 1 here): poles at -a and
+   -r a, (p + a)(p + r a): SMC lambda = a, k = r a phi; MSS kp1 = (1 + r) a, ki1 = r a^2 -- the same closed loop
+   on both design models for every (a, r).
 
 2. The force pole a is the 0.4 s target unless a mode of the rig is too close:
 
@@ -123,6 +126,8 @@ TUNING_RULE = {
     "phi_N": 10.0,  # SMC boundary layer, N
     "cutoff_hz": 50.0,  # filtered differentiators, at most (paper); lowered to the line's half-wave mode
     "observer_substeps": 4,
+    "pole_scale": 1.0,  # the force pole a times this (the search of cosim.tune moves it; 1: the analytic rule)
+    "pole_ratio": 1.0,  # the second force pole at pole_ratio a (1: the double pole of item 1)
 }
 
 
@@ -160,7 +165,11 @@ def tuning_report(plant: Mapping[str, Any] | None = None, sample_time: float = 1
         "environment mode": omega_env / r["env_margin"] if r["env_margin"] > 0 else math.inf,
     }
     limited_by = min(candidates, key=candidates.get)
-    a = candidates[limited_by]
+    a = candidates[limited_by] * r["pole_scale"]
+    ratio = r["pole_ratio"]
+    if not (a > 0 and ratio > 0 and math.isfinite(a * ratio)):
+        raise ValueError(f"tuning rule pole_scale = {r['pole_scale']!r}, pole_ratio = {ratio!r} are outside the valid "
+                         "range (0, inf)")
     transit = op["line_length"] / op["c"]  # s, the line's transport delay L / c
     # the piston's mode on the environment spring and the two air springs P A^2 / V_c (mid-stroke, p_mean)
     pl = plant_from_dict(plant)
@@ -173,9 +182,9 @@ def tuning_report(plant: Mapping[str, Any] | None = None, sample_time: float = 1
     shared = dict(SHARED_OPTIONS_OFF, env_stiffness=k_env if volume_from_reference else 0.0,
                   integral_band=r["integral_band_N"],
                   feedforward_scale=r["feedforward_scale"], volume_scale=r["volume_scale"])
-    smc = {"lambda": a, "k": a * r["phi_N"], "phi": r["phi_N"], "cutoff_hz": cutoff, "inertia_terms": 0,
+    smc = {"lambda": a, "k": ratio * a * r["phi_N"], "phi": r["phi_N"], "cutoff_hz": cutoff, "inertia_terms": 0,
            "leak_compensation": 1, **shared, "prediction_s": r["prediction_smc"] * transit}
-    mss = {"kp1": 2 * a, "ki1": a * a, "kp2": 2 * w_i, "ki2": w_i * w_i, "cutoff_hz": cutoff,
+    mss = {"kp1": (1 + ratio) * a, "ki1": ratio * a * a, "kp2": 2 * w_i, "ki2": w_i * w_i, "cutoff_hz": cutoff,
            "inertia_terms": 0, "line_inertia": 1, "lead_cutoff_hz": op["omega_L"] / (2 * math.pi),
            "kphi": op["omega_L"], "leak_compensation": 1, "observer_friction": 1,
            "observer_substeps": int(r["observer_substeps"]),
@@ -194,8 +203,9 @@ def tuning_report(plant: Mapping[str, Any] | None = None, sample_time: float = 1
             f"a = min(settling {candidates['settling target']:.3g}, omega_L/{r['line_margin']:g} = "
             f"{op['omega_L']:.4g}/{r['line_margin']:g} = {candidates['line mode']:.3g}, omega_env/"
             f"{r['env_margin']:g} = {omega_env:.4g}/{r['env_margin']:g} = {candidates['environment mode']:.3g}) "
-            f"= {a:.3g} rad/s ({limited_by}); SMC lambda = a, k = a phi, phi = {r['phi_N']:g} N; "
-            f"MSS kp1 = 2a, ki1 = a^2, omega_i = min(omega_L, {r['inner_max_product']:g}/T_s, "
+            f"x pole_scale {r['pole_scale']:.4g} = {a:.4g} rad/s ({limited_by}), second pole r a with "
+            f"r = pole_ratio = {ratio:.4g}; SMC lambda = a, k = r a phi, phi = {r['phi_N']:g} N; "
+            f"MSS kp1 = (1 + r) a, ki1 = r a^2, omega_i = min(omega_L, {r['inner_max_product']:g}/T_s, "
             f"{r['inner_wave_product']:g} c/L) = {w_i:.3g} rad/s, port filter {r['port_filter_product']:g}/T_s, "
             f"kp2 = 2 omega_i, ki2 = omega_i^2, lead cut-off omega_L/(2 pi) = {op['omega_L'] / (2 * math.pi):.3g} Hz, "
             f"kphi = omega_L; both: derivative cut-off min({r['cutoff_hz']:g} Hz, c/(2L) = "

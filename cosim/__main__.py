@@ -115,6 +115,18 @@ def sweep(args) -> int:
     return sw.main(args)
 
 
+def tune(args) -> int:
+    from . import tune as t
+
+    return t.main(args)
+
+
+def study(args) -> int:
+    from . import study as st
+
+    return st.main(args)
+
+
 def demo(args) -> int:
     from . import demo as d
 
@@ -182,6 +194,34 @@ def main(argv=None) -> int:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar (default: when stderr is a terminal)")
     p.set_defaults(func=sweep)
+
+    p = sub.add_parser("tune", help="tune every controller by one rule (scipy.optimize through the sweep engine)",
+                       description="Tune the gains of every controller of SCENARIO's plant at each line length by "
+                                   "the rule of cosim/tune.py; write DIR/tuned.toml (rule, search, evaluations, "
+                                   "chosen gains) and DIR/scenarios/<kind>_<length>m.toml. Exit status 0: every "
+                                   "configuration met the rule's constraints, 1: some did not (the closest is "
+                                   "written), 2: refused.")
+    p.add_argument("scenario", help="scenario file, e.g. scenarios/turkseven_mss.toml")
+    p.add_argument("--out", required=True, help="output directory (the simulations go to DIR/runs, resumable)")
+    p.add_argument("--line-lengths", type=_floats, default=None, help="m, comma-separated (default: the scenario's)")
+    p.add_argument("--kinds", type=lambda s: [k for k in s.split(",") if k], default=None,
+                   help="controllers, comma-separated (default: every one registered for the plant)")
+    p.add_argument("--workers", type=_jobs, default=None, help="parallel runs (default: the CPUs)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    p.add_argument("--popsize", type=_jobs, default=3, help="differential evolution popsize (default 3)")
+    p.add_argument("--maxiter", type=int, default=2, help="generations after the start (default 2)")
+    p.set_defaults(func=tune)
+
+    p = sub.add_parser("study", help="a paper's study with verdicts: DIR/report.html",
+                       description="Run a study (turkseven: the 32 cases of Turkseven & Ueda 2017 through the "
+                                   "sweep engine, with the cached tuned gains or --retune) and write "
+                                   "DIR/report.html with its figures and tables.")
+    p.add_argument("name", choices=["turkseven"], help="the study")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--retune", action="store_true", help="tune the gains again instead of loading the cached ones")
+    p.add_argument("--workers", type=_jobs, default=None, help="parallel runs (default: the CPUs)")
+    p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity section's runs")
+    p.set_defaults(func=study)
 
     p = sub.add_parser("demo", help="both controllers, 10 m line, 1 Hz sine and a step: MSE table, comparison.png")
     p.add_argument("--out", default="out", help="output directory (default: out)")
