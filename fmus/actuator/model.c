@@ -1,6 +1,7 @@
 /* The assembled actuator: components chained valve -> line -> chamber <-> cylinder -> load, one state vector.
  * Packed state layout for N_a, N_b segments:
- *   [line A (2 N_a) | line B (2 N_b) | chamber A (2) | chamber B (2) | load s, v (2) + cylinder z (1) | spool (1)] */
+ *   [line A (n_a) | line B (n_b) | chamber A (2) | chamber B (2) | load s, v (2) + cylinder z (1) | spool (1)],
+ * n the line's state count (line.h). The stiff part (model_stiff_*) is the two lines' friction and thermal blocks. */
 #include "model.h"
 
 typedef struct {
@@ -77,21 +78,28 @@ int model_derivatives(ModelInstance *inst, double t, const double *x, double *dx
         chamber_check_state(chb, cyl.volume_b, "chamber_b", msg, size))
         return 1;
 
-    /* valve: port pressures are the first cells of the lines */
-    double p_valve_a, p_valve_b, m_chamber_a, m_chamber_b, m_valve_a, m_valve_b;
-    p_valve_a = line_inlet_pressure(&a.line_a, x + a.x_line_a);
-    p_valve_b = line_inlet_pressure(&a.line_b, x + a.x_line_b);
+    /* valve: port pressures are the lines' inlet nodes (x = 0) */
+    double m_valve_a, m_valve_b;
+    const double p_valve_a = line_inlet_pressure(&a.line_a, x + a.x_line_a);
+    const double p_valve_b = line_inlet_pressure(&a.line_b, x + a.x_line_b);
     if (!(p_valve_a > 0.0 && p_valve_b > 0.0)) {
         snprintf(msg, size, "line pressure not positive at the valve (p_a = %g Pa, p_b = %g Pa)", p_valve_a, p_valve_b);
         return 1;
     }
     const double opening = valve_spool(v->valve_bandwidth, v->u, x + a.x_spool, dx + a.x_spool);
+    /* the valve sees T_air on every side, as the valve FMU does (it has no temperature inputs): the lines' inlet
+     * air differs from it by a few K at most (sqrt(T0/T) in the flow: < 1 %) */
     valve_port_flows(&a.valve, opening, v->p_supply, v->p_atm, p_valve_a, p_valve_b, v->T_air, v->T_air, v->T_air,
                      &m_valve_a, &m_valve_b);
-    line_derivatives(&a.line_a, x + a.x_line_a, m_valve_a, cha[0], dx + a.x_line_a, &p_valve_a, &m_chamber_a);
-    line_derivatives(&a.line_b, x + a.x_line_b, m_valve_b, chb[0], dx + a.x_line_b, &p_valve_b, &m_chamber_b);
-    chamber_derivatives(&a.chamber_a, cha, m_chamber_a, v->T_air, cyl.volume_a, cyl.dvolume_a, dx + a.x_chamber_a);
-    chamber_derivatives(&a.chamber_b, chb, m_chamber_b, v->T_air, cyl.volume_b, cyl.dvolume_b, dx + a.x_chamber_b);
+    LinePortOutputs out_a, out_b;
+    const LinePortInputs in_a = {.m_flow_a = m_valve_a, .T_a = v->T_air, .p_b = cha[0], .T_b = cha[1]};
+    const LinePortInputs in_b = {.m_flow_a = m_valve_b, .T_a = v->T_air, .p_b = chb[0], .T_b = chb[1]};
+    if (line_derivatives(&a.line_a, x + a.x_line_a, &in_a, dx + a.x_line_a, &out_a, msg, size) ||
+        line_derivatives(&a.line_b, x + a.x_line_b, &in_b, dx + a.x_line_b, &out_b, msg, size))
+        return 1;
+    const double m_chamber_a = out_a.m_flow_b, m_chamber_b = out_b.m_flow_b;
+    chamber_derivatives(&a.chamber_a, cha, m_chamber_a, out_a.T_b, cyl.volume_a, cyl.dvolume_a, dx + a.x_chamber_a);
+    chamber_derivatives(&a.chamber_b, chb, m_chamber_b, out_b.T_b, cyl.volume_b, cyl.dvolume_b, dx + a.x_chamber_b);
 
     v->p_valve_a = p_valve_a;
     v->p_valve_b = p_valve_b;
@@ -107,5 +115,38 @@ int model_derivatives(ModelInstance *inst, double t, const double *x, double *dx
     v->mdot_chamber_b = m_chamber_b;
     v->air_mass = line_mass(&a.line_a, x + a.x_line_a) + line_mass(&a.line_b, x + a.x_line_b) +
                   chamber_mass(cha, cyl.volume_a) + chamber_mass(chb, cyl.volume_b);
+    return 0;
+}
+
+/* The stiff operator: line A's blocks, then line B's (line.h); zero on the chambers, cylinder and spool. */
+int model_stiff_freeze(ModelInstance *inst, double t, const double *x) {
+    (void)t;
+    const Variables *v = &inst->v;
+    const Assembly a = assembly_of(v);
+    const double *cha = x + a.x_chamber_a, *chb = x + a.x_chamber_b;
+    if (!(cha[0] > 0.0 && chb[0] > 0.0 && cha[1] > 0.0 && chb[1] > 0.0)) {
+        snprintf(inst->message, sizeof inst->message, "chamber state not physical: p_a = %g Pa, p_b = %g Pa, "
+                 "T_a = %g K, T_b = %g K", cha[0], chb[0], cha[1], chb[1]);
+        return 1;
+    }
+    /* the valve flow does not enter the frozen blocks */
+    const LinePortInputs in_a = {.m_flow_a = 0.0, .T_a = v->T_air, .p_b = cha[0], .T_b = cha[1]};
+    const LinePortInputs in_b = {.m_flow_a = 0.0, .T_a = v->T_air, .p_b = chb[0], .T_b = chb[1]};
+    line_stiff_freeze(&a.line_a, x + a.x_line_a, &in_a, inst->stiff_operator);
+    line_stiff_freeze(&a.line_b, x + a.x_line_b, &in_b, inst->stiff_operator + line_stiff_size(&a.line_a));
+    return 0;
+}
+
+void model_stiff_apply(ModelInstance *inst, const double *vec, double *Lv) {
+    const Assembly a = assembly_of(&inst->v);
+    line_stiff_apply(&a.line_a, inst->stiff_operator, vec + a.x_line_a, Lv + a.x_line_a);
+    line_stiff_apply(&a.line_b, inst->stiff_operator + line_stiff_size(&a.line_a), vec + a.x_line_b, Lv + a.x_line_b);
+    for (size_t i = a.x_chamber_a; i < inst->nx; i++) Lv[i] = 0.0;
+}
+
+int model_stiff_solve(ModelInstance *inst, double g, double *r) {
+    const Assembly a = assembly_of(&inst->v);
+    line_stiff_solve(&a.line_a, inst->stiff_operator, g, r + a.x_line_a);
+    line_stiff_solve(&a.line_b, inst->stiff_operator + line_stiff_size(&a.line_a), g, r + a.x_line_b);
     return 0;
 }
