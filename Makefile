@@ -15,7 +15,7 @@ CORE_SOURCES := fmus/fmi/instance.c fmus/fmi/values.c fmus/fmi/fmustate.c fmus/f
 FMU_INPUTS = $(CORE_SOURCES) fmus/fmi/modeldescription.c $(MODEL_SOURCES) $(MODEL_HEADERS) $(BUILD)/valve_tables.h
 TEST_FMUS := stepper
 
-.PHONY: all setup browser fmus test-fmus test bench demo refs clean
+.PHONY: all setup browser fmus test-fmus test bench demo refs study clean
 .DELETE_ON_ERROR:
 
 all: fmus
@@ -134,6 +134,10 @@ test: setup browser fmus test-fmus
 
 bench: setup fmus
 	$(PY) -m cosim bench
+
+# The Turkseven & Ueda study with the cached tuned gains (scenarios/tuned/turkseven.toml): out/study/report.html.
+study: setup fmus
+	$(PY) -m cosim study turkseven --out out/study
 
 demo: setup fmus
 	$(PY) -m cosim demo --out out

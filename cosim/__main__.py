@@ -278,8 +278,8 @@ def main(argv=None) -> int:
                    help="controllers, comma-separated (default: every one registered for the plant)")
     p.add_argument("--workers", type=_jobs, default=None, help="parallel runs (default: the CPUs)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
-    p.add_argument("--popsize", type=_jobs, default=3, help="differential evolution popsize (default 3)")
-    p.add_argument("--maxiter", type=int, default=2, help="generations after the start (default 2)")
+    p.add_argument("--popsize", type=_jobs, default=2, help="differential evolution popsize (default 2)")
+    p.add_argument("--maxiter", type=int, default=1, help="generations after the start (default 1)")
     p.set_defaults(func=tune)
 
     p = sub.add_parser("study", help="a paper's study with verdicts: DIR/report.html",

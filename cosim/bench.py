@@ -7,7 +7,9 @@
 * ``sweep``: the 32-case Turkseven grid (scenarios/sweeps/turkseven_paper.toml) through ``python -m cosim sweep``
   with 2 workers, as a user runs it (target <= 15 s on 2 cores);
 * ``throughput``: a small sweep's cases per second on 1 and 2 local workers and on a Dask LocalCluster of 2;
-* ``rig``: ``python -m hardware.bench --master`` (skipped with the reason when the emulator cannot start).
+* ``rig``: ``python -m hardware.bench --master`` (skipped with the reason when the emulator cannot start);
+* ``study``: ``python -m cosim study turkseven`` with the cached gains (target <= 60 s on 2 cores) and
+  ``python -m cosim tune`` from scratch for its 8 configurations (target <= 10 min), :func:`study_bench`.
 
 Measured, never asserted: the tests check behaviour, this prints times (best of ``repeats``; wall-clock times on
 a shared machine vary, ratios measured back-to-back are the numbers to quote) with the machine's load before and
@@ -341,7 +343,7 @@ def _rig_section(duration_s: float = 10.0) -> None:
         print(f"  ({len(missed)} logged missed deadlines of the master loop not shown)")
 
 
-SECTIONS = ("plant", "master", "closed-loop", "sweep", "throughput", "rig")
+SECTIONS = ("plant", "master", "closed-loop", "sweep", "throughput", "rig", "study")
 
 
 def main(segments=(2, 10, 20, 40, 64), repeats: int = 3, only: Sequence[str] | None = None) -> None:
@@ -352,10 +354,39 @@ def main(segments=(2, 10, 20, 40, 64), repeats: int = 3, only: Sequence[str] | N
         raise ValueError(f"unknown bench section(s) {', '.join(unknown)}; the sections are {', '.join(SECTIONS)}")
     run = {"plant": lambda: _plant_section(segments, repeats), "master": _master_section,
            "closed-loop": lambda: _closed_loop_section(repeats), "sweep": _sweep_section,
-           "throughput": _throughput_section, "rig": _rig_section}
+           "throughput": _throughput_section, "rig": _rig_section, "study": study_bench}
     for name in chosen:
         print(f"== {name} ({machine()})")
         start = time.perf_counter()
         run[name]()
         print(f"   ({time.perf_counter() - start:.0f} s; after: {machine()})")
         print()
+
+
+def _timed_command(args: Sequence[str]) -> dict:
+    """Wall and CPU time (s, the command and its workers) of ``python -m cosim ARGS`` run from the repository."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=REPO)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": wall, "cpu_s": cpu, "returncode": p.returncode, "stderr": p.stderr.strip()[-300:]}
+
+
+def study_bench() -> None:
+    """The study with the cached gains and the tuning from scratch, each from a fresh directory, 2 workers."""
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
+        for what, args, target in (
+                ("study turkseven, cached gains", ["study", "turkseven", "--out", f"{tmp}/study", "--workers", "2"],
+                 60.0),
+                ("tune from scratch, 2 controllers x 2/5/7.25/10 m",
+                 ["tune", "scenarios/turkseven_mss.toml", "--line-lengths", "2,5,7.25,10", "--out", f"{tmp}/tune",
+                  "--workers", "2"], 600.0)):
+            r = _timed_command(args)
+            status = "ok" if r["returncode"] in (0, 1) else f"FAILED (exit {r['returncode']}): {r['stderr']}"
+            print(f"  {what}: {r['wall_s']:.0f} s wall (target <= {target:g} s on 2 cores), {r['cpu_s']:.0f} s CPU; "
+                  f"{status}")
+

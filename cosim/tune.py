@@ -16,8 +16,7 @@ when none is feasible, the one with the smallest violation (reported as infeasib
 
 **The search space** is the same for both controllers: the analytic rule of :mod:`controllers.tuning` with four of
 its entries free: ``pole_scale`` (the force pole a, times), ``pole_ratio`` (the second force pole at r a: both
-design models get the closed loop (p + a)(p + r a)), ``feedforward_scale`` and ``volume_scale`` (the options both
-controllers have).  Every other gain follows from the rule as before (the MSS inner loop from the line, the
+design models get the closed loop (p + a)(p + r a)) and ``volume_scale`` (the option both controllers have).  Every other gain follows from the rule as before (the MSS inner loop from the line, the
 filters, the preview).
 
 **The search**: :func:`scipy.optimize.differential_evolution` with a fixed ``seed`` (reproducible: the
@@ -57,7 +56,7 @@ __all__ = ["RULE", "SEARCH", "PARAMETERS", "Evaluation", "Tuned", "tune", "load_
 RULE: dict[str, Any] = {
     "objective": "mse_force(step) + mse_force_whole_periods(2 Hz sine), N^2",
     "step": {"initial": 5.0, "final": 20.0, "time": 1.0, "duration": 3.0, "window": [1.0, 3.0]},
-    "sine": {"offset": 5.0, "amplitude": 15.0, "frequency_hz": 2.0, "duration": 4.0, "window": [1.5, 4.0]},
+    "sine": {"offset": 5.0, "amplitude": 15.0, "frequency_hz": 2.0, "duration": 3.0, "window": [1.5, 3.0]},
     "max_overshoot_percent": 20.0,
     "max_settling_time_s": 0.6,
     "max_saturation_fraction": 0.05,
@@ -66,24 +65,32 @@ RULE: dict[str, Any] = {
     "no_oscillation": True,
     "penalty_N2": 100.0,
 }
-"""The tuning rule (module docstring); the step and the sine are the runs it is judged on (N, s)."""
+"""The tuning rule (module docstring); the step and the sine are the runs it is judged on (N, s): the step's window
+is 2 s so that its last half holds the 5 periods of the 5 Hz cut-off the oscillation metric needs; the sine's 3
+periods start once the start-up transient is over (1.5 s)."""
 
 PARAMETERS: dict[str, tuple[float, float]] = {
     "pole_scale": (0.5, 2.5),
     "pole_ratio": (0.25, 4.0),
-    "feedforward_scale": (0.6, 1.2),
     "volume_scale": (0.6, 1.2),
 }
 """The free entries of controllers.tuning.TUNING_RULE and their bounds (the same for every controller).  The
 bounds: the force pole from half to 2.5 times the analytic one (the line-mode margin of item 2 of the rule is a
-factor 6, so 2.5 a still leaves 2.4); the second pole from 4 times slower to 4 times faster; the model scales
-around their rule values 0.9 / 0.95 by -35..+30 %."""
+factor 6, so 2.5 a still leaves 2.4); the second pole from 4 times slower to 4 times faster; the volume term's
+scale (the 2 Hz amplitude ratio is most sensitive to it, controllers.tuning item 8) around its rule value 0.95 by
+-35..+25 %.  feedforward_scale stays at the rule's 0.9: a fourth dimension doubles the search (measured cost:
+about 1.5 s of CPU per simulated second on the default line, so one evaluation is ~8 CPU-s)."""
 
-SEARCH: dict[str, Any] = {"method": "scipy.optimize.differential_evolution", "seed": 0, "popsize": 3,
-                          "maxiter": 2, "init": "latinhypercube", "mutation": [0.5, 1.0], "recombination": 0.7,
+SEARCH: dict[str, Any] = {"method": "scipy.optimize.differential_evolution", "seed": 0, "popsize": 2,
+                          "maxiter": 1, "init": "latinhypercube", "mutation": [0.5, 1.0], "recombination": 0.7,
                           "updating": "deferred", "polish": False}
-"""The search settings: population popsize x 4 parameters = 12 per generation, the start and 2 generations:
-36 evaluations (72 runs) per configuration."""
+"""The search settings: population popsize x 3 parameters = 6 per generation, the start and 1 generation: 12
+evaluations (24 runs, 72 simulated seconds) per configuration, so that 8 configurations (2 controllers x 4 lengths)
+take about 1000 s of CPU on the default line, the 10 min of issue 8 on 2 cores."""
+
+CASE_TIMEOUT_S = 600.0
+"""Per-case wall-time limit of the tuning runs (s): a 3 s case is hanging after 10 min even on a shared machine
+(the sweep's default, 60 s + 10 s per simulated second, killed healthy cases at a load of 9 on 2 cores)."""
 
 
 @dataclass
@@ -200,7 +207,8 @@ class _Evaluator:
         sweep = sweep_from_dict({"base": str(self.path), "cases": cases}, source=f"tune {self.kind} "
                                 f"{self.line_length:g} m generation {self.generation}")
         t0 = time.monotonic()
-        df = run_sweep(sweep, self.runs, workers=self.workers, progress=False, stream=sys.stderr)
+        df = run_sweep(sweep, self.runs, workers=self.workers, progress=False, stream=sys.stderr,
+                       timeout_s=CASE_TIMEOUT_S)
         rows = df.to_dict("records")
         out = []
         for i, p in enumerate(points):

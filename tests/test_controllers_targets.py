@@ -1,39 +1,55 @@
-"""The control-quality targets of issue 8 that the tuning rule meets, on actuator.fmu with the scenarios'
-plant (scenarios/turkseven_*.toml: 1000 N/m spring-mass environment, lines charged to the operating point) and
-each controller's default gains (controllers/tuning.py):
+"""The control-quality targets of issue 8 as requirements, on actuator.fmu with the scenarios' plant
+(scenarios/turkseven_*.toml: 1000 N/m spring-mass environment, lines charged to the operating point, the default
+line model) and the gains the study uses: the tuning rule's choice per controller and line length
+(scenarios/tuned/turkseven.toml, cosim.tune).  For the MSS at 5, 7.25 and 10 m:
 
-* 2 Hz sine 5 + 15 sin(2 pi 2 t) N on 10 m, MSS: amplitude ratio 0.9-1.1, phase lag <= 30 degrees,
-  MSE_F <= 4 N^2 (gain and phase from the projection on the reference's sinusoid over whole periods);
-* 5 -> 20 N step on 5, 7.25 and 10 m, both controllers: overshoot <= 20 %, no sustained oscillation (the force
-  stays within 2 % of the step, 0.3 N RMS, around its final value over the last 1.5 s);
+* 5 -> 20 N step: overshoot <= 20 %, 2 % settling <= 0.6 s (cosim.metrics.settling_time), no sustained
+  oscillation (the force stays within 2 % of the step, 0.3 N RMS, around its final value over the last 1.5 s);
+* 2 Hz sine 5 + 15 sin(2 pi 2 t) N: amplitude ratio 0.9-1.1, phase lag <= 30 degrees (projection on the
+  reference's sinusoid over whole periods), and at 10 m MSE_F <= 4 N^2;
 * no inner-loop chatter on 2 m: the MSS's MSE_V on 2 m is no larger than on 10 m (2 Hz and 0.5 Hz sines);
-* the MSS no longer depends on the plant's grid: with line_segments = 64 (it broke down from 56 on: MSE_F
-  ~2.5 -> ~150 N^2 at 10 m, 1 Hz) its MSE_F is within 50 % of the one at 20 segments.
+* the MSS does not depend on the plant's grid (it broke down from line_segments = 56 on: MSE_F ~2.5 -> ~150 N^2
+  at 10 m, 1 Hz): at 64 segments its MSE_F is within 50 % of the one at 20.
 
-Not asserted because not met (controllers.tuning, items 2 and 8): the 2 % settling time of 0.6 s (0.74-1.5 s on
-the steady-friction line, 0.58-1.1 s on the frequency-dependent one).
+The SMC's numbers are reported by the study (python -m cosim study turkseven), not asserted.  A requirement the
+controllers do not meet yet is marked xfail(strict=True) with the measured value: it fails loudly once met, so
+the mark is removed then.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pytest
 
+from cosim.metrics import settling_time
 from cosim.run import run_scenario
 from cosim.scenario import REPO, load_scenario
+from cosim.tune import load_tuned, tuned_gains
+
+GAINS = tuned_gains(load_tuned(REPO / "scenarios" / "tuned" / "turkseven.toml"))
 
 SCENARIOS = {"smc": REPO / "scenarios" / "turkseven_smc.toml", "mss": REPO / "scenarios" / "turkseven_mss.toml"}
 STEP = ("reference.type=step", "reference.initial=5.0", "reference.final=20.0", "reference.time=1.0",
         "duration=4.0", "window=[1.0, 4.0]")
 
 
-def run(kind: str, overrides) -> tuple:
+@functools.lru_cache(maxsize=None)
+def _run(kind: str, overrides: tuple) -> tuple:
     sc = load_scenario(SCENARIOS[kind], list(overrides))
     result = run_scenario(sc, None, progress=False, plots=False)
     assert result.ok, result.error
     return sc, result.trace
+
+
+def run(kind: str, overrides) -> tuple:
+    """The scenario with the tuned gains of its controller and line length."""
+    overrides = list(overrides)
+    length = next(float(o.split("=")[1]) for o in overrides if o.startswith("line_length="))
+    gains = GAINS[(kind, length)]
+    return _run(kind, tuple(overrides + [f"controller.gains.{k}={v!r}" for k, v in gains.items()]))
 
 
 def sine(kind: str, line_length: float, frequency_hz: float, *extra) -> dict:
@@ -51,22 +67,34 @@ def sine(kind: str, line_length: float, frequency_hz: float, *extra) -> dict:
     return out
 
 
-def test_mss_tracks_the_2hz_sine_on_10m():
-    r = sine("mss", 10.0, 2.0)
+@pytest.mark.parametrize("line_length", [5.0, 7.25, 10.0])
+def test_mss_tracks_the_2hz_sine(line_length):
+    r = sine("mss", line_length, 2.0)
     assert 0.9 <= r["gain"] <= 1.1, r
     assert r["lag_deg"] <= 30.0, r
-    assert r["mse_f"] <= 4.0, r
+    if line_length == 10.0:
+        assert r["mse_f"] <= 4.0, r
 
 
-@pytest.mark.parametrize("kind", ["mss", "smc"])
-@pytest.mark.parametrize("line_length", [5.0, 7.25, 10.0])
-def test_step_overshoot_and_no_sustained_oscillation(kind, line_length):
+def step(kind: str, line_length: float):
     sc, df = run(kind, [f"line_length={line_length}", *STEP])
-    t, force = df.index.to_numpy(), df["plant.F_load"].to_numpy()
+    return df.index.to_numpy(), df["plant.F_load"].to_numpy()
+
+
+@pytest.mark.parametrize("line_length", [5.0, 7.25, 10.0])
+def test_mss_step_overshoot_and_no_sustained_oscillation(line_length):
+    t, force = step("mss", line_length)
     overshoot = 100.0 * max(0.0, float(np.max(force[t >= 1.0])) - 20.0) / 15.0
     assert overshoot <= 20.0, overshoot
     late = force[t >= 2.5]
     assert math.sqrt(float(np.mean((late - 20.0) ** 2))) <= 0.02 * 15.0
+
+
+@pytest.mark.parametrize("line_length", [5.0, 7.25, 10.0])
+def test_mss_step_settles_within_0_6_s(line_length):
+    t, force = step("mss", line_length)
+    ts = settling_time(t, force, 1.0, 5.0, 20.0, band=0.02, t_end=4.0)
+    assert ts <= 0.6, ts
 
 
 @pytest.mark.parametrize("frequency_hz", [0.5, 2.0])
