@@ -133,14 +133,21 @@ def _gains(gains, kind: str, L: float) -> dict:
 
 
 def _run(cases: list[dict], labels: list[dict], out: Path, workers: int | None, traces: bool) -> pd.DataFrame:
+    """Run the cases (each distinct case once) through the sweep engine; one row per label."""
+    import json
+
     from .sweep import run_sweep
     from .sweep_file import sweep_from_dict
 
-    df = run_sweep(sweep_from_dict({"base": str(BASE), "cases": cases}, source="study turkseven"), out,
-                   workers=workers, traces=traces, timeout_s=CASE_TIMEOUT_S)
+    keys = [json.dumps(c, sort_keys=True) for c in cases]
+    unique = list(dict.fromkeys(keys))
+    df = run_sweep(sweep_from_dict({"base": str(BASE), "cases": [json.loads(k) for k in unique]},
+                                   source="study turkseven"), out, workers=workers, traces=traces,
+                   timeout_s=CASE_TIMEOUT_S)
     keep = [c for c in df.columns if not c.startswith(("controller.gains", "controller.kind", "line_length",
                                                        "reference"))]
-    return pd.concat([pd.DataFrame(labels), df[keep].reset_index(drop=True)], axis=1)
+    rows = df[keep].reset_index(drop=True).iloc[[unique.index(k) for k in keys]].reset_index(drop=True)
+    return pd.concat([pd.DataFrame(labels), rows], axis=1)
 
 
 def _load_gains(out: Path, retune: bool, workers: int | None, path: Path) -> tuple[dict, dict, Path]:
@@ -237,7 +244,7 @@ def verdicts(table: pd.DataFrame, estimation: Mapping[float, Mapping[Any, float]
     pairs = [(L, f) for L in long for f in ("1 Hz", "2 Hz")]
     red = {p: _reduction(table, *p) for p in pairs}
     finite = {p: r for p, r in red.items() if math.isfinite(r)}
-    text = "; ".join(f"{L:g} m {f}: {100 * r:+.0f} %" for (L, f), r in red.items())
+    text = "; ".join(f"{L:g} m {f}: {_pct(r)}" for (L, f), r in red.items())
     if not finite:
         out.append(Verdict("(1) The proposed method beats the SMC for >= 5 m at 1-2 Hz, up to 75 % lower MSE_F.",
                            None, "no case at >= 5 m and 1-2 Hz finished"))
@@ -258,7 +265,7 @@ def verdicts(table: pd.DataFrame, estimation: Mapping[float, Mapping[Any, float]
         seq = [_reduction(table, L, f) for f in ("0.5 Hz", "1 Hz", "2 Hz")]
         checks.append((f"with frequency at {L:g} m", seq, ["0.5", "1", "2 Hz"]))
     grows = [all(b > a for a, b in zip(s, s[1:])) for _, s, _ in checks]
-    detail = "; ".join(f"{name}: " + " -> ".join(f"{100 * r:+.0f} %" for r in seq) + (" (grows)" if g else
+    detail = "; ".join(f"{name}: " + " -> ".join(_pct(r) for r in seq) + (" (grows)" if g else
                                                                                       " (does not grow)")
                        for (name, seq, _), g in zip(checks, grows))
     undecided = any(not math.isfinite(r) for _, s, _ in checks for r in s)
@@ -401,6 +408,15 @@ def table_i(table: pd.DataFrame, lengths=LENGTHS, references=REFERENCES) -> pd.D
     return pd.DataFrame(rows)
 
 
+def _flags(row) -> str:
+    f = row.get("flags")
+    return f if isinstance(f, str) and f else ("failed" if row.get("status") == "failed" else "-")
+
+
+def _pct(r: float) -> str:
+    return f"{100 * r:+.0f} %" if math.isfinite(r) else "n/a"
+
+
 def targets_table(table: pd.DataFrame, lengths=LENGTHS) -> pd.DataFrame:
     """The control targets of issue 8 per controller and length: step overshoot, 2 % settling, oscillation; 2 Hz
     amplitude ratio, phase lag, MSE_F; MSE_V of the MSS."""
@@ -415,8 +431,7 @@ def targets_table(table: pd.DataFrame, lengths=LENGTHS) -> pd.DataFrame:
                 "controller": kind, "line length (m)": L,
                 "step overshoot (%) [<= 20]": float(step["overshoot_percent"]),
                 "2 % settling (s) [<= 0.6]": float(step["settling_time"]),
-                "flags (step; 2 Hz)": f"{step['flags'] if isinstance(step['flags'], str) else '-'}; "
-                                      f"{sine['flags'] if isinstance(sine['flags'], str) else '-'}",
+                "flags (step; 2 Hz)": f"{_flags(step)}; {_flags(sine)}",
                 "2 Hz amplitude ratio [0.9-1.1]": float(sine["tracking_gain"]),
                 "2 Hz phase lag (deg) [<= 30]": -float(sine["tracking_phase_deg"]),
                 "2 Hz MSE_F (N^2) [<= 4 at 10 m]": float(sine["mse_force_whole_periods"]),
@@ -457,10 +472,10 @@ SHAPING_STEP = {"reference": {"type": "step", "initial": 5.0, "final": 20.0, "ti
                 "window": [1.0, 3.0]}
 
 
-def _shaping_cases(gains) -> tuple[list[dict], list[dict]]:
+def _shaping_cases(gains, shaping: Mapping[str, Mapping[str, float]]) -> tuple[list[dict], list[dict]]:
     cases, labels = [], []
     L = max(SENSITIVITY_LENGTHS)
-    for name, opt in SHAPING.items():
+    for name, opt in shaping.items():
         for kind in KINDS:
             g = {**_gains(gains, kind, L), **opt}
             for ref, run in (("step", SHAPING_STEP), ("2 Hz", {"reference": "sine", **SENSITIVITY_RUN})):
@@ -510,9 +525,9 @@ def _sensitivity_table(df: pd.DataFrame) -> pd.DataFrame:
 def run_study(out: str | os.PathLike, *, retune: bool = False, workers: int | None = None, sensitivity: bool = True,
               lengths: Sequence[float] = LENGTHS, references: Sequence[str | float] = REFERENCES,
               variants: Mapping[str, Mapping[str, Any]] | None = None,
-              gains_file: str | os.PathLike = CACHED_GAINS) -> StudyResult:
+              shaping: Mapping[str, Mapping[str, float]] | None = None, gains_file: str | os.PathLike = CACHED_GAINS) -> StudyResult:
     """Run the study into ``out`` (module docstring) and write ``out/report.html``.  ``lengths``, ``references``
-    and ``variants`` narrow it (the tests run a subset); ``gains_file``: a ``tuned.toml`` of :func:`cosim.tune.tune`
+    ``variants`` and ``shaping`` (default :data:`SENSITIVITY`, :data:`SHAPING`) narrow it (the tests run a subset); ``gains_file``: a ``tuned.toml`` of :func:`cosim.tune.tune`
     other than the cached one.  A case that fails is reported, not fatal."""
     from .result_dir import check_output_path
 
@@ -543,7 +558,7 @@ def run_study(out: str | os.PathLike, *, retune: bool = False, workers: int | No
     if sensitivity:
         variants = SENSITIVITY if variants is None else variants
         scases, slabels = _variant_cases(gains, variants)
-        hcases, hlabels = _shaping_cases(gains)
+        hcases, hlabels = _shaping_cases(gains, SHAPING if shaping is None else shaping)
         sdf = _run(scases + hcases, slabels + hlabels, out / "sensitivity", workers, traces=False)
         failed += int((sdf["status"] == "failed").sum())
         sens_table = _sensitivity_table(sdf.iloc[:len(scases)])

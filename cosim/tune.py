@@ -267,7 +267,10 @@ def tune(scenario: str | Path, out: str | Path, *, line_lengths: Sequence[float]
                                  ev.evaluations))
             log(f"tune {kind} {length:g} m: chose {_fmt(chosen.parameters)}: J = {chosen.objective:.3g} N^2, "
                 f"{'feasible' if chosen.feasible else f'INFEASIBLE (violation {chosen.violation:.3g})'}")
-    _write(out, path, sc, search, results)
+    command = (f"python -m cosim tune {_relative(path)} --line-lengths {','.join(f'{x:g}' for x in line_lengths)} "
+               f"--kinds {','.join(kinds)} --seed {search['seed']} --popsize {search['popsize']} "
+               f"--maxiter {search['maxiter']}")
+    _write(out, path, sc, dict(search, command=command), results)
     return results
 
 
@@ -345,6 +348,13 @@ def tuned_gains(doc: Mapping[str, Any]) -> dict[tuple[str, float], dict]:
 def main(args) -> int:
     """``python -m cosim tune`` (argparse namespace: scenario, out, line_lengths, kinds, workers, seed, popsize,
     maxiter)."""
+    from .result_dir import OutputError, check_output_path
+
+    try:
+        check_output_path(args.out)
+    except OutputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     t0 = time.monotonic()
     results = tune(args.scenario, args.out, line_lengths=args.line_lengths, kinds=args.kinds, workers=args.workers,
                    seed=args.seed, popsize=args.popsize, maxiter=args.maxiter)

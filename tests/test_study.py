@@ -66,10 +66,12 @@ def test_cached_gains_cover_the_study():
 
 @pytest.fixture(scope="module")
 def small_study(tmp_path_factory):
-    """The study on 2 and 10 m, step and 2 Hz, with one sensitivity variant besides the default (16 runs)."""
+    """The study on 2 and 10 m, step and 2 Hz, with one sensitivity variant besides the default and the shaping
+    table's first row (18 runs)."""
     out = tmp_path_factory.mktemp("study")
     return run_study(out, lengths=(2.0, 10.0), references=("step", 2.0),
-                     variants={"default": {}, "old line model": {"line_model": 0}})
+                     variants={"default": {}, "old line model": {"line_model": 0}},
+                     shaping={"none (the tuned gains)": {}})
 
 
 def test_report_shows_every_figure_and_fills_every_table(small_study):
