@@ -339,6 +339,8 @@ def _fig_traces(runs: Mapping[str, Path], title: str, path: Path) -> None:
         if "ctrl.F_Vd" in df:
             ax.plot(t, df["ctrl.F_Vd"], lw=0.9, label="F_Vd (desired valve force)")
             ax.plot(t, df["ctrl.F_V"], lw=0.7, alpha=0.7, label="F_V (valve force)")
+        lo, hi = float(df["ref.F_ref"].min()), float(df["ref.F_ref"].max())
+        ax.set_ylim(lo - 15.0, hi + 15.0)  # the force range; F_Vd's spike at a step would squash it
         ax.set_title(f"({'ab'[KINDS.index(kind)]}) {LABEL[kind]}")
         ax.set_ylabel("force (N)")
         ax.grid(True, alpha=0.3)
@@ -502,6 +504,8 @@ def _sensitivity_table(df: pd.DataFrame) -> pd.DataFrame:
 
         def get(kind, L):
             r = d[(d["kind"] == kind) & (d["line_length"] == L)]
+            if r.empty:  # a variant of the MSS only: the SMC as by default
+                r = df[(df["variant"] == next(iter(df["variant"]))) & (df["kind"] == kind) & (df["line_length"] == L)]
             return float(r.iloc[0]["mse_force_whole_periods"]) if len(r) and r.iloc[0]["status"] != "failed" \
                 else math.nan
         row = {"variant": name}
