@@ -34,6 +34,7 @@ import pandas as pd
 from .report_html import Report, Section, Verdict, write_report
 from .result_dir import ResultDir
 from .schema import REPO
+from .signals import SENSOR_BLOCK
 from .tune import CASE_TIMEOUT_S
 
 __all__ = ["PAPER_TABLE_I", "CACHED_GAINS", "BASE", "LENGTHS", "REFERENCES", "SENSITIVITY", "StudyError",
@@ -166,6 +167,12 @@ def _load_gains(out: Path, retune: bool, workers: int | None, path: Path) -> tup
 # estimators replayed (Fig. 10)
 # ---------------------------------------------------------------------------------------------------------------
 
+def _signals(sc):
+    from .signals import trace_signals
+
+    return trace_signals(sc.contract)
+
+
 def _trace(case_dir: Path) -> pd.DataFrame:
     from .trace_csv import read_csv
 
@@ -177,21 +184,23 @@ def replay_estimators(case_dir: Path, frictions: Sequence[int] = (1,)) -> dict[s
     sent): the standard model and the line observer with each friction law of ``frictions`` (models/line.h
     LineFriction; -1: the plant's own), over the run's evaluation window.  Returns {"standard": MSE, ("line", law):
     MSE} in Pa^2 (both chambers, :func:`cosim.metrics.mse_chamber_pressure_estimate`) and the estimated traces."""
-    from controllers.common import plant_from_dict
+    from controllers.common import ACTUATOR_INPUTS, plant_from_dict
     from controllers.estimators import LineObserver, StandardModelEstimator
 
     from .metrics import mse_chamber_pressure_estimate
     from .scenario import load_scenario
 
     sc = load_scenario(case_dir / "scenario.toml")
-    plant_dict = sc.controller_plant_dict()
-    plant = plant_from_dict(plant_dict)
+    plant = plant_from_dict(sc.controller_plant_dict())
+    sig = _signals(sc)
     df = _trace(case_dir)
     t = df.index.to_numpy()
     h = sc.step
-    u = df["ctrl.u"].to_numpy()
-    pva, pvb, x = (df[f"sensor.{n}"].to_numpy() for n in ("p_valve_a", "p_valve_b", "x_piston"))
-    true_a, true_b = df["plant.p_chamber_a"].to_numpy(), df["plant.p_chamber_b"].to_numpy()
+    u = df[sig.commands[0]].to_numpy()
+    # the estimators read what the controllers read: the valve-port pressures and the position (ACTUATOR_INPUTS
+    # after the reference: both valve ports, the position, the load cell), as the sensors delivered them
+    pva, pvb, x = (df[f"{SENSOR_BLOCK}.{n}"].to_numpy() for n in ACTUATOR_INPUTS[1:4])
+    true_a, true_b = (df[plant_col].to_numpy() for _, est, plant_col in sig.estimates if est in df.columns)
     substeps = int((sc.gains or {}).get("observer_substeps", 4))
     std = StandardModelEstimator(plant)
     laws = {law: (int(plant["line_a_friction"]) if law == -1 else int(law)) for law in frictions}
@@ -331,15 +340,19 @@ def _fig6(table: pd.DataFrame, lengths, frequencies, path: Path) -> None:
 def _fig_traces(runs: Mapping[str, Path], title: str, path: Path) -> None:
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
+    from .scenario import load_scenario
+
     for ax, kind in zip(axes, KINDS):
         df = _trace(runs[kind])
+        sig = _signals(load_scenario(runs[kind] / "scenario.toml"))
         t = df.index.to_numpy()
-        ax.plot(t, df["ref.F_ref"], "k--", lw=1, label="F_ref")
-        ax.plot(t, df["plant.F_load"], lw=1.2, label="F_E (load cell)")
-        if "ctrl.F_Vd" in df:
-            ax.plot(t, df["ctrl.F_Vd"], lw=0.9, label="F_Vd (desired valve force)")
-            ax.plot(t, df["ctrl.F_V"], lw=0.7, alpha=0.7, label="F_V (valve force)")
-        lo, hi = float(df["ref.F_ref"].min()), float(df["ref.F_ref"].max())
+        ax.plot(t, df[sig.reference], "k--", lw=1, label="reference F_D")
+        ax.plot(t, df[sig.tracked], lw=1.2, label="F_E (load cell)")
+        virtual = sig.virtual(df.columns)
+        if virtual:
+            ax.plot(t, df[virtual[0]], lw=0.9, label="F_Vd (desired valve force)")
+            ax.plot(t, df[virtual[1]], lw=0.7, alpha=0.7, label="F_V (valve force)")
+        lo, hi = float(df[sig.reference].min()), float(df[sig.reference].max())
         ax.set_ylim(lo - 15.0, hi + 15.0)  # the force range; F_Vd's spike at a step would squash it
         ax.set_title(f"({'ab'[KINDS.index(kind)]}) {LABEL[kind]}")
         ax.set_ylabel("force (N)")
@@ -618,7 +631,7 @@ def _report(table, vs, figures, estimation, sens_table, shaping_table, doc, gain
         f"1000 N/m spring-mass environment, lines charged to the valve's null pressure), "
         f"{BASE.relative_to(REPO)}. Cases: {len(table)} = 2 controllers x {len(lengths)} line lengths x "
         f"{len(references)} references, each through the sweep engine; {failed} failed.",
-        "Reference amplitude (the paper does not state its own): F_ref = 5 + 15 sin(2 pi f t) N, i.e. -10 to 20 N, "
+        "Reference amplitude (the paper does not state its own): the force reference 5 + 15 sin(2 pi f t) N, i.e. -10 to 20 N, "
         f"at f = 0.5, 1, 2 Hz, evaluated over whole periods of [{SINE_RUN['window'][0]:g}, "
         f"{SINE_RUN['window'][1]:g}] s; the step is 5 -> 20 N at 1.5 s, evaluated over [1.5, 4] s. Ideal sensors. "
         "Controller rate 1 kHz.",
