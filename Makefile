@@ -3,10 +3,12 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := fmus/build
-FMUS := actuator valve line chamber cylinder
+FMUS := actuator valve line chamber cylinder robot2dof
 
 CC ?= cc
-CFLAGS := -std=c99 -O2 -fPIC -Wall -Wextra -Werror -fvisibility=hidden
+# -ftree-vectorize: the solver's vector updates in SIMD (GCC's -O2 leaves most loops scalar); bit-identical results,
+# 21 % fewer instructions for the actuator FMU (cosim/bench.py)
+CFLAGS := -std=c99 -O2 -ftree-vectorize -fPIC -Wall -Wextra -Werror -fvisibility=hidden
 MODEL_SOURCES := $(wildcard models/*.c)
 MODEL_HEADERS := $(wildcard models/*.h) $(wildcard fmus/fmi/*.h)
 VALVE_TABLE_MAX := $(shell awk '/^.define VALVE_TABLE_MAX / {print $$3}' models/valve.h)
@@ -15,7 +17,7 @@ CORE_SOURCES := fmus/fmi/instance.c fmus/fmi/values.c fmus/fmi/fmustate.c fmus/f
 FMU_INPUTS = $(CORE_SOURCES) fmus/fmi/modeldescription.c $(MODEL_SOURCES) $(MODEL_HEADERS) $(BUILD)/valve_tables.h
 TEST_FMUS := stepper
 
-.PHONY: all setup browser fmus test-fmus test bench demo refs study clean
+.PHONY: all setup browser fmus test-fmus test bench demo refs study clean crosscheck
 .DELETE_ON_ERROR:
 
 all: fmus
@@ -34,7 +36,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 fmus: $(FMUS:%=$(BUILD)/%.fmu) $(FMUS:%=$(BUILD)/fmi3/%.fmu) $(BUILD)/libpneumatic.so $(BUILD)/layout.json \
-	$(BUILD)/libcontrollers.so $(BUILD)/fmu_host hardware
+	$(BUILD)/libcontrollers.so $(BUILD)/librobot2dof.so $(BUILD)/fmu_host hardware
 
 # Models that exist only for the tests (tests/fmus/): built beside, never shipped.
 test-fmus: $(TEST_FMUS:%=$(BUILD)/tests/%.fmu) $(TEST_FMUS:%=$(BUILD)/tests/fmi3/%.fmu)
@@ -60,9 +62,30 @@ define fmu
 	$(3)/modeldescription $(1) > $(3)/modelDescription.xml && rm $(3)/modeldescription
 	$(CC) $(CFLAGS) -I $(2) -I fmus/fmi -I models -I $(BUILD) -shared -Wl,-z,defs $(2)/model.c $(CORE_SOURCES) \
 		fmus/fmi/fmi$(1)_api.c $(MODEL_SOURCES) -o $(3)/binaries/$(call fmu_platform,$(1))/$(notdir $(2)).so -lm
-	cd $(3) && rm -f $(abspath $@).part && zip -q -r $(abspath $@).part modelDescription.xml binaries && \
-		mv $(abspath $@).part $(abspath $@)
+	$(if $(wildcard $(2)/crosscheck_ref.opt),$(call crosscheck_files,$(2),$(3)))
+	cd $(3) && rm -f $(abspath $@).part && zip -q -r $(abspath $@).part modelDescription.xml binaries \
+		$(if $(wildcard $(2)/crosscheck_ref.opt),documentation) && mv $(abspath $@).part $(abspath $@)
 endef
+
+# The FMI cross-check files of a model with fmus/<name>/crosscheck_in.csv (inputs) and crosscheck_ref.opt (the
+# settings an importer uses): <name>_in.csv, <name>_ref.opt and <name>_ref.csv, the reference result, simulated
+# here by the C host at REF_TOLERANCE (100 times tighter than the RelTol of the .opt), into the FMU's
+# documentation/ and beside the .fmu. $(call crosscheck_files,<model folder>,<output folder>)
+REF_TOLERANCE := 1e-9
+ref_opt = $$(awk -F, '$$1 == "$(2)" {print $$2}' $(1)/crosscheck_ref.opt)
+define crosscheck_files
+	@mkdir -p $(2)/documentation
+	awk -F, '$$1 == "StartTime" && $$2 + 0 != 0 {print FILENAME ": StartTime must be 0"; exit 1}' $(1)/crosscheck_ref.opt
+	cp $(1)/crosscheck_in.csv $(2)/documentation/$(notdir $(1))_in.csv
+	cp $(1)/crosscheck_ref.opt $(2)/documentation/$(notdir $(1))_ref.opt
+	$(BUILD)/fmu_host $(2) --in $(1)/crosscheck_in.csv --out $(2)/documentation/$(notdir $(1))_ref.csv \
+		--stop $(call ref_opt,$(1),StopTime) --step $(call ref_opt,$(1),StepSize) --tolerance $(REF_TOLERANCE)
+	cp $(2)/documentation/$(notdir $(1))_in.csv $(2)/documentation/$(notdir $(1))_ref.* $(dir $@)
+endef
+CROSSCHECK_FMUS := $(foreach m,$(FMUS),$(if $(wildcard fmus/$(m)/crosscheck_ref.opt),$(m)))
+$(CROSSCHECK_FMUS:%=$(BUILD)/%.fmu): $(BUILD)/%.fmu: fmus/%/crosscheck_in.csv fmus/%/crosscheck_ref.opt $(BUILD)/fmu_host
+$(CROSSCHECK_FMUS:%=$(BUILD)/fmi3/%.fmu): $(BUILD)/fmi3/%.fmu: fmus/%/crosscheck_in.csv fmus/%/crosscheck_ref.opt \
+	$(BUILD)/fmu_host
 
 $(BUILD)/%.fmu: fmus/%/config.h fmus/%/model.c fmus/fmi/fmi2_api.c $(FMU_INPUTS)
 	$(call fmu,2,fmus/$*,$(BUILD)/$*)
@@ -85,6 +108,13 @@ $(BUILD)/libpneumatic.so: $(MODEL_SOURCES) $(MODEL_HEADERS)
 $(BUILD)/libcontrollers.so: $(wildcard controllers/native/*.c) $(wildcard controllers/native/*.h) $(MODEL_SOURCES) $(MODEL_HEADERS)
 	@mkdir -p $(BUILD)
 	$(CC) $(CFLAGS) -I models -I controllers/native -shared -Wl,-z,defs $(wildcard controllers/native/*.c) $(MODEL_SOURCES) -o $@ -lm
+
+# The 2-DOF robot's controllers in C (controllers/robot2dof/*.c) with the plant's linkage and valve functions.
+ROBOT_CONTROL_SOURCES := $(wildcard controllers/robot2dof/*.c)
+$(BUILD)/librobot2dof.so: $(ROBOT_CONTROL_SOURCES) $(wildcard controllers/robot2dof/*.h) $(MODEL_SOURCES) $(MODEL_HEADERS)
+	@mkdir -p $(BUILD)
+	$(CC) $(CFLAGS) -I models -I controllers/robot2dof -shared -Wl,-z,defs $(ROBOT_CONTROL_SOURCES) $(MODEL_SOURCES) \
+		-o $@ -lm -fvisibility=default
 
 # The model structs' layout and the headers' constants for the Python side (cosim/cstructs.py), from the headers.
 $(BUILD)/layout.json: fmus/fmi/layout.c $(MODEL_HEADERS)
@@ -129,8 +159,13 @@ $(BUILD)/test_protocol: hardware/tests/test_protocol.c hardware/protocol.c hardw
 	@mkdir -p $(BUILD)
 	$(CC) $(RIG_FLAGS) hardware/tests/test_protocol.c hardware/protocol.c -o $@
 
-test: setup browser fmus test-fmus
+test: setup browser fmus test-fmus crosscheck
 	$(PY) -m pytest -q
+
+# Every FMU (FMI 2.0 and 3.0) simulated with fmpy and with the C host by its cross-check files, compared with its
+# reference result in a tube (cosim/crosscheck.py); plots of failures go to out/crosscheck/.
+crosscheck: setup fmus
+	$(PY) -m cosim.crosscheck --plots out/crosscheck
 
 bench: setup fmus
 	$(PY) -m cosim bench
@@ -147,3 +182,13 @@ refs: setup fmus
 
 clean:
 	rm -rf $(BUILD) out
+
+# --- importers of other tools, for tests/test_interop.py (each test is skipped, saying so, when its tool is absent) ---
+# The Rust fmi-sim (crates.io, needs libclang for its FMI headers' bindings) into .tools/; FMI4j comes from Maven
+# Central when tests/interop/fmi4j is first built (mvn), Ecos with the test extras (pyproject.toml).
+.PHONY: interop-tools
+FMI_SIM_VERSION := 0.7.0
+interop-tools: .tools/bin/fmi-sim
+.tools/bin/fmi-sim:
+	@ls /usr/lib/llvm-*/lib/libclang.so >/dev/null 2>&1 || apt-get install -y -q libclang-dev
+	cargo install --quiet --locked fmi-sim --version $(FMI_SIM_VERSION) --root .tools

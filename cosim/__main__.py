@@ -1,7 +1,8 @@
-"""Command line: ``python -m cosim {freqresp,bench,run,sweep,refs,demo} ...`` (``--help`` on each)."""
+"""Command line: ``python -m cosim {freqresp,bench,run,sweep,refs,demo,study,compare,export-ssp} ...`` (``--help`` on each)."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
@@ -197,7 +198,27 @@ def demo(args) -> int:
     return d.main(args.out, jobs=args.jobs, overrides=args.set or [])
 
 
+STUDIES = {
+    "herzig": ("cosim.study_herzig", "Herzig et al. 2018: the 2-DOF robot's Table 4, damping and tracking claims"),
+}
+"""``python -m cosim study NAME``: NAME -> (module with add_arguments(parser) and main(args), help). One line per
+study; a study module imports only the standard library at the top (the parser imports it)."""
+
+
+def study(args) -> int:
+    return importlib.import_module(STUDIES[args.study][0]).main(args)
+
+
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["compare"]:  # its own parser (cosim/compare.py), also usable as python -m cosim.compare
+        from .compare import main as compare_main
+
+        return compare_main(argv[1:])
+    if argv[:1] == ["export-ssp"]:  # its own parser (cosim/ssp.py)
+        from .ssp import main as ssp_main
+
+        return ssp_main(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -220,7 +241,7 @@ def main(argv=None) -> int:
     p.set_defaults(func=freqresp)
 
     p = sub.add_parser("bench", help="wall times: plant, master, closed loop, sweeps, the rig (see cosim/bench.py)")
-    p.add_argument("--only", nargs="+", metavar="SECTION", help="plant, master, closed-loop, sweep, throughput, rig")
+    p.add_argument("--only", nargs="+", metavar="SECTION", help="plant, master, closed-loop, robot, sweep, throughput, rig")
     p.set_defaults(func=bench)
 
     p = sub.add_parser("run", help="run a scenario (TOML) and write its result directory",
@@ -298,6 +319,18 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=_jobs, default=None, help="parallel runs, >= 1 (default: min(4, CPUs))")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override applied to every run")
     p.set_defaults(func=demo)
+
+    p = sub.add_parser("study", help="reproduce a paper's claims: DIR/report.html with a verdict per claim")
+    studies = p.add_subparsers(dest="study", required=True)
+    for name, (module, text) in STUDIES.items():
+        q = studies.add_parser(name, help=text, description=text)
+        importlib.import_module(module).add_arguments(q)
+        q.set_defaults(func=study)
+
+    sub.add_parser("export-ssp", add_help=False, help="write the actuator's component FMUs, wiring and parameters as "
+                   "an SSP 1.0 package: python -m cosim export-ssp --out actuator.ssp --help")
+    sub.add_parser("compare", add_help=False, help="tube comparison of a run's CSV with a reference CSV (exit 1 "
+                   "when a signal leaves its tube): python -m cosim compare REF.csv RUN.csv --help")
 
     args = parser.parse_args(argv)
     try:

@@ -4,6 +4,8 @@
 * ``master``: the master's own overhead per block-step (target <= 5 us);
 * ``closed-loop``: one closed loop (10 m, N = 20) as a ratio to real time (target >= 50x), split into plant FMU,
   controller step (target <= 15 us), sensors, reference and master;
+* ``robot``: the 2-DOF robot's closed loop, each controller (target >= 20x real time), and Herzig's section 7.2
+  study, 36 cases on 2 workers (target <= 60 s on 2 cores);
 * ``sweep``: the 32-case Turkseven grid (scenarios/sweeps/turkseven_paper.toml) through ``python -m cosim sweep``
   with 2 workers, as a user runs it (target <= 15 s on 2 cores);
 * ``throughput``: a small sweep's cases per second on 1 and 2 local workers and on a Dask LocalCluster of 2;
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -27,6 +30,7 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+from fmpy import read_model_description
 
 from . import registry
 from .blocks import Block, Port
@@ -35,20 +39,25 @@ from .controller_factory import make_controller
 from .fmu_block import FMUBlock
 from .loop import build_loop
 from .master import Master
-from .scenario import REPO, scenario_from_dict
+from .scenario import REPO, load_scenario, scenario_from_dict
 from .signals import CONTROLLER_BLOCK, PLANT_BLOCK, REFERENCE_BLOCK, SENSOR_BLOCK
 
 FMU_DIR = Path(__file__).resolve().parents[1] / "fmus" / "build"
 ACTUATOR = FMU_DIR / "actuator.fmu"
+ROBOT_SCENARIO = REPO / "scenarios" / "herzig_disturbance.toml"
 
 
-def time_actuator(segments: int, duration: float = 10.0, step: float = 1e-3, line_length: float = 10.0,
-                  amplitude: float = 0.3, frequency_hz: float = 1.0, fmu_path: Path | None = None) -> dict:
+def time_actuator(segments: int | None = None, duration: float = 10.0, step: float = 1e-3, line_length: float = 10.0,
+                  amplitude: float = 0.3, frequency_hz: float = 1.0, fmu_path: Path | None = None,
+                  line_model: int | None = None) -> dict:
     """Run the actuator FMU (co-simulation, as an FMUBlock) with every command input = amplitude sin(2 pi f t),
-    reading every output of its contract every step; return the wall time (s) and the real-time factor."""
+    reading every output of its contract every step; return the wall time (s) and the real-time factor.
+    ``segments``, ``line_model``: None keeps the FMU's defaults."""
     fmu_path = fmu_path or ACTUATOR
     contract = contract_for_fmu(fmu_path)
-    parameters = contract.expand_parameters({"line_segments": segments, "line_length": line_length})
+    chosen = {"line_segments": segments, "line_model": line_model}
+    parameters = contract.expand_parameters({"line_length": line_length,
+                                             **{k: v for k, v in chosen.items() if v is not None}})
     block = FMUBlock("bench", fmu_path, step_size=step, inputs=list(contract.commands),
                      outputs=list(contract.outputs), parameters=parameters)
     try:
@@ -114,7 +123,19 @@ def time_closed_loop(kind: str, segments: int = 20, line_length: float = 10.0, d
     """One controller on the actuator FMU (the scenario loop, :func:`closed_loop_scenario`); wall time (s) split
     into FMU, Python blocks and master (everything else, recording included), master µs per block-step, and each
     block's µs per step (``us_per_step``: ``ctrl``, ``sensor``, ``ref``, ``plant``)."""
-    sc = closed_loop_scenario(kind, segments, line_length, duration, step)
+    return time_scenario(closed_loop_scenario(kind, segments, line_length, duration, step), kind)
+
+
+def time_robot(kind: str, duration: float = 10.0) -> dict:
+    """One controller on the robot2dof FMU: scenarios/herzig_disturbance.toml (1 kHz, 50 N held) for
+    ``duration`` s, timed as :func:`time_closed_loop`."""
+    sc = load_scenario(ROBOT_SCENARIO, [f"controller.kind={kind}", f"duration={duration}", f"window=[1.0, {duration}]"])
+    return time_scenario(sc, kind)
+
+
+def time_scenario(sc, kind: str) -> dict:
+    """A scenario's loop timed block by block (:func:`time_closed_loop`)."""
+    duration, step = sc.duration, sc.step
     loop = build_loop(sc, functools.partial(make_controller, sc.plant_name))
     m, timers = timed_copy(loop.master)
     try:
@@ -194,9 +215,9 @@ def master_overhead(steps: int = 20_000, repeats: int = 5, record: bool = True) 
 
 
 def machine() -> str:
-    """The CPUs and load averages (1, 5, 15 min), which wall-clock numbers depend on."""
-    one, five, fifteen = os.getloadavg()
-    return f"{os.cpu_count()} CPUs, load average {one:.2f} {five:.2f} {fifteen:.2f}"
+    """Cores and load average: the ratios below are wall clock on this machine as loaded now."""
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    return f"{platform.machine()}, {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
 
 
 PAPER_SWEEP = REPO / "scenarios" / "sweeps" / "turkseven_paper.toml"
@@ -263,7 +284,23 @@ def sweep_throughput(workers: int | str) -> dict:
             "startup_s": startup, "failed": int((df["status"] == "failed").sum())}
 
 
+def plant_alone(repeats: int = 3) -> dict:
+    """The issue-6 target, the actuator FMU at 10 m with its default line (target >= 100x real time), next to the
+    same loop on the cheapest plant (line_model 0, one segment): that one is what the 1 ms loop through fmpy and
+    FMUBlock costs by itself, the ceiling of any plant's ratio."""
+    default = min(time_actuator()["wall_s"] for _ in range(repeats))
+    floor = min(time_actuator(1, line_model=0)["wall_s"] for _ in range(repeats))
+    return {"default_x": 10.0 / default, "floor_x": 10.0 / floor, "default_wall_s": default, "floor_wall_s": floor}
+
+
 def _plant_section(segments, repeats) -> None:
+    start = {v.name: v.start for v in read_model_description(str(ACTUATOR)).modelVariables}
+    r = plant_alone(repeats)
+    print(f"plant alone: actuator FMU, 10 m, default line (line_model {start['line_a_model']}, N = "
+          f"{start['line_a_segments']}, solver_tolerance {float(start['solver_tolerance']):g}): {r['default_x']:.0f}x real time "
+          f"(target >= 100x);\n  the same loop on a one-segment steady line: {r['floor_x']:.0f}x (the fmpy/FMUBlock "
+          f"ceiling of any plant)")
+    print()
     print("actuator FMU, 10 m line, 10 s of u = 0.3 sin(2 pi 1 Hz t), 1 ms communication step, fmpy co-simulation")
     print(f"{'N':>4} {'wall (s)':>10} {'x real time':>12} {'vs N=2':>8}")
     base = None
@@ -343,17 +380,39 @@ def _rig_section(duration_s: float = 10.0) -> None:
         print(f"  ({len(missed)} logged missed deadlines of the master loop not shown)")
 
 
-SECTIONS = ("plant", "master", "closed-loop", "sweep", "throughput", "rig", "study")
+def _robot_section(repeats: int) -> None:
+    """The 2-DOF robot: each controller's closed loop (target >= 20x real time) and the section 7.2 study of
+    cosim.study_herzig, 36 cases on 2 workers (target <= 60 s)."""
+    from .study_herzig import run_disturbance
+
+    print("2-DOF robot (scenarios/herzig_disturbance.toml), 10 s at 1 kHz, 50 N load held (target >= 20x real time)")
+    print(f"{'controller':>12} {'wall (s)':>9} {'x real time':>12} {'CPU (s)':>8} {'x (CPU)':>8} {'FMU (s)':>8} "
+          f"{'Python (s)':>11} {'master (s)':>11}")
+    for kind in registry.kinds("robot2dof"):
+        r = min((time_robot(kind) for _ in range(repeats)), key=lambda r: r["wall_s"])
+        print(f"{kind:>12} {r['wall_s']:>9.3f} {r['realtime_factor']:>12.1f} {r['cpu_s']:>8.3f} "
+              f"{r['cpu_realtime_factor']:>8.1f} {r['fmu_s']:>8.3f} {r['python_s']:>11.3f} {r['master_s']:>11.3f}")
+    with tempfile.TemporaryDirectory(prefix="herzig-bench-") as out:
+        start = time.perf_counter()
+        df = run_disturbance(Path(out), workers=2)
+        wall = time.perf_counter() - start
+    ran = df["status"].isin(["ok", "flagged"]).sum()
+    print(f"Herzig section 7.2 study: {len(df)} cases x 6 s through run_sweep on 2 workers, {wall:.1f} s wall "
+          f"({ran} ran; target <= 60 s on 2 cores)")
 
 
-def main(segments=(2, 10, 20, 40, 64), repeats: int = 3, only: Sequence[str] | None = None) -> None:
+SECTIONS = ("plant", "master", "closed-loop", "robot", "sweep", "throughput", "rig", "study")
+
+
+def main(segments=(2, 10, 20, 24, 40, 64), repeats: int = 3, only: Sequence[str] | None = None) -> None:
     """Print the sections of the module docstring (``only``: those), each with the machine's load."""
     chosen = list(only or SECTIONS)
     unknown = [s for s in chosen if s not in SECTIONS]
     if unknown:
         raise ValueError(f"unknown bench section(s) {', '.join(unknown)}; the sections are {', '.join(SECTIONS)}")
     run = {"plant": lambda: _plant_section(segments, repeats), "master": _master_section,
-           "closed-loop": lambda: _closed_loop_section(repeats), "sweep": _sweep_section,
+           "closed-loop": lambda: _closed_loop_section(repeats), "robot": lambda: _robot_section(repeats),
+           "sweep": _sweep_section,
            "throughput": _throughput_section, "rig": _rig_section, "study": study_bench}
     for name in chosen:
         print(f"== {name} ({machine()})")

@@ -213,7 +213,9 @@ def _summary(sc: Scenario, status: str, gains: dict, df: pd.DataFrame, met: dict
         "plant": sc.plant_name,
         "controller": sc.controller_kind,
         "gains": gains,
-        "reference": _clean_json({k: (str(v) if isinstance(v, Path) else v) for k, v in sc.reference.items()}),
+        "reference": _clean_json({k: (str(v) if isinstance(v, Path) else v) for k, v in (sc.reference or {}).items()}),
+        **({"disturbance": _clean_json(sc.disturbance)} if sc.disturbance is not None else {}),
+        **({"task": _clean_json(sc.task)} if sc.task else {}),
         "window": list(sc.window),
         "duration": sc.duration,
         "step": sc.step,
@@ -282,7 +284,8 @@ def run_scenario(sc: Scenario, out_dir: str | os.PathLike | None, *,
             status, error = "stopped", f"stopped by {outcome.stopped}"
             err_time = float(df.index[-1]) if len(df) else 0.0
         params = sc.plant_dict()
-        met, units = (_metrics.evaluate(df, sc.window, sc.reference, signals, x_rest=rest_position(params))
+        met, units = (_metrics.evaluate(df, sc.window, sc.reference, signals, x_rest=rest_position(params),
+                                        disturbance=sc.disturbance)
                       if status == "ok" else ({}, {}))
         flags = _metrics.status_flags(met) if status == "ok" else []
         if flags:

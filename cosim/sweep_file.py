@@ -145,13 +145,17 @@ def _flatten(table: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]
     return sorted(out, key=lambda kv: 0 if kv[0] == "reference.type" else 1)
 
 
+def _reference_kind(sc: Scenario) -> str:
+    return f"a {sc.reference['type']} reference" if sc.reference else "no reference"
+
+
 def builtin_presets(base: Scenario) -> dict[str, list[tuple[str, Any]]]:
     """The ``step`` and ``sine`` presets for this base scenario (module docstring); empty when its reference is
-    neither a step nor a sine."""
-    ref = base.reference
-    if ref["type"] == "sine":
+    neither a step nor a sine (or the contract tracks no reference: the robot's controllers own their task)."""
+    ref = base.reference or {}
+    if ref.get("type") == "sine":
         low, high = ref["offset"], ref["offset"] + ref["amplitude"]
-    elif ref["type"] == "step":
+    elif ref.get("type") == "step":
         low, high = ref["initial"], ref["final"]
     else:
         return {}
@@ -223,7 +227,7 @@ def sweep_from_dict(data: Mapping[str, Any], base_dir: str | os.PathLike = ".", 
             raise SweepError(f"{source}: cases[{i}]: an empty case; give at least one key")
     presets: dict[str, list[tuple[str, Any]]] = dict(builtin_presets(base_sc))
     preset_error = None if presets else (f"the built-in presets need a step or sine reference in the base, which "
-                                         f"has a {base_sc.reference['type']} reference; define [presets.NAME]")
+                                         f"has {_reference_kind(base_sc)}; define [presets.NAME]")
     for name, table in _table(data, "presets", source).items():
         if not isinstance(table, dict) or not table:
             raise SweepError(f"{source}: presets.{name}: expected a table of scenario keys, got {describe(table)}")
