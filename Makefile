@@ -50,16 +50,17 @@ $(BUILD)/contract_%.h: fmus/contracts/%.csv fmus/fmi/contract_header.awk
 $(FMUS:%=$(BUILD)/%.fmu): $(BUILD)/%.fmu: $(BUILD)/contract_%.h
 $(FMUS:%=$(BUILD)/fmi3/%.fmu): $(BUILD)/fmi3/%.fmu: $(BUILD)/contract_%.h
 
-# One FMU: $(call fmu,<FMI version 2|3>,<model folder>,<output folder>). The model description is generated from
-# the same config.h the binary is compiled from; the .fmu is zipped from the output folder.
-# The binary's folder is the platform's name in that FMI version.
+# One FMU: $(call fmu,<FMI version 2|3>,<model folder>,<output folder>[,<model identifier>]). The model description
+# is generated from the same config.h the binary is compiled from; the .fmu is zipped from the output folder.
+# The binary's folder is the platform's name in that FMI version; its name is the model identifier (default: the
+# model folder's name).
 fmu_platform = $(if $(filter 3,$(1)),x86_64-linux,linux64)
 define fmu
 	@rm -rf $(3) && mkdir -p $(3)/binaries/$(call fmu_platform,$(1))
 	$(CC) $(CFLAGS) -I $(2) -I fmus/fmi -I models -I $(BUILD) fmus/fmi/modeldescription.c -o $(3)/modeldescription -lm
 	$(3)/modeldescription $(1) > $(3)/modelDescription.xml && rm $(3)/modeldescription
 	$(CC) $(CFLAGS) -I $(2) -I fmus/fmi -I models -I $(BUILD) -shared -Wl,-z,defs $(2)/model.c $(CORE_SOURCES) \
-		fmus/fmi/fmi$(1)_api.c $(MODEL_SOURCES) -o $(3)/binaries/$(call fmu_platform,$(1))/$(notdir $(2)).so -lm
+		fmus/fmi/fmi$(1)_api.c $(MODEL_SOURCES) -o $(3)/binaries/$(call fmu_platform,$(1))/$(or $(4),$(notdir $(2))).so -lm
 	cd $(3) && rm -f $(abspath $@).part && zip -q -r $(abspath $@).part modelDescription.xml binaries && \
 		mv $(abspath $@).part $(abspath $@)
 endef
@@ -108,15 +109,32 @@ $(BUILD)/fmu_host: tests/host/fmu_host.c fmus/fmi/fmi2.h fmus/fmi/fmi3.h
 .PHONY: hardware
 RIG_FLAGS := -std=c99 -O2 -Wall -Wextra -Werror -I hardware
 RIG_SERVER_SOURCES := $(wildcard hardware/rig_server/*.c) hardware/protocol.c
-RIG_ADAPTER := $(BUILD)/rig_adapter.fmu $(BUILD)/fmi3/rig_adapter.fmu
+# The rig adapter FMU (fmus/rig_adapter/, FMI 2.0 and 3.0) of each plant contract a rig serves, by the rules of
+# every FMU: a step model with the contract's variables, built with the protocol client instead of the physics.
+# One source folder: the contract comes in as $(BUILD)/rig/<plant>/rig_contract.h, the contract's header without its
+# disturbance inputs (a rig's load is the physical world's, no command: cosim/loop.py), and the model identifier
+# names the FMU: rig_adapter (the actuator's, the name it always had), rig_adapter_<plant> (the others').
+RIG_PLANTS := actuator robot2dof
+rig_adapter_name = $(if $(filter actuator,$(1)),rig_adapter,rig_adapter_$(1))
+RIG_ADAPTER := $(foreach p,$(RIG_PLANTS),$(BUILD)/$(call rig_adapter_name,$(p)).fmu \
+	$(BUILD)/fmi3/$(call rig_adapter_name,$(p)).fmu)
 hardware: $(RIG_ADAPTER) $(BUILD)/rig_server $(BUILD)/librig.so $(BUILD)/test_protocol $(BUILD)/rig_bench
 
-# The rig adapter FMU (fmus/rig_adapter/, FMI 2.0 and 3.0) by the rules of every FMU: a step model with the
-# actuator's contract, built with the protocol client instead of the physics.
-$(RIG_ADAPTER): $(BUILD)/contract_actuator.h hardware/rig_client.c hardware/rig_client.h hardware/protocol.c \
-	hardware/protocol.h
-$(RIG_ADAPTER): MODEL_SOURCES := hardware/rig_client.c hardware/protocol.c
-$(RIG_ADAPTER): CFLAGS += -I hardware
+$(BUILD)/rig/%/rig_contract.h: fmus/contracts/%.csv fmus/fmi/contract_header.awk
+	@mkdir -p $(@D)
+	awk -v omit_role=disturbance -v prefix=RIG_CONTRACT -f fmus/fmi/contract_header.awk $< > $@
+
+RIG_ADAPTER_INPUTS := fmus/rig_adapter/config.h fmus/rig_adapter/model.c hardware/rig_client.c hardware/rig_client.h \
+	hardware/protocol.c hardware/protocol.h $(FMU_INPUTS)
+# $(call rig_adapter,<plant>,<FMI version>,<output folder>): the rules of one adapter FMU
+define rig_adapter
+$(3)/$(call rig_adapter_name,$(1)).fmu: $(BUILD)/rig/$(1)/rig_contract.h fmus/fmi/fmi$(2)_api.c $(RIG_ADAPTER_INPUTS)
+	$$(call fmu,$(2),fmus/rig_adapter,$(3)/$(call rig_adapter_name,$(1)),$(call rig_adapter_name,$(1)))
+$(3)/$(call rig_adapter_name,$(1)).fmu: MODEL_SOURCES := hardware/rig_client.c hardware/protocol.c
+$(3)/$(call rig_adapter_name,$(1)).fmu: CFLAGS += -I hardware -I $(BUILD)/rig/$(1) \
+	-DMODEL_IDENTIFIER=$(call rig_adapter_name,$(1))
+endef
+$(foreach p,$(RIG_PLANTS),$(eval $(call rig_adapter,$(p),2,$(BUILD)))$(eval $(call rig_adapter,$(p),3,$(BUILD)/fmi3)))
 
 $(BUILD)/rig_server: $(RIG_SERVER_SOURCES) $(wildcard hardware/rig_server/*.h) hardware/protocol.h fmus/fmi/fmi2.h
 	@mkdir -p $(BUILD)

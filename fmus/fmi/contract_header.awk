@@ -4,6 +4,9 @@
 #   CONTRACT_<PLANT>_VARIABLES(X, A): X(type, field, "name", causality, continuous, "unit", start, min, max, "description")
 #   CONTRACT_<PLANT>_ROLES(R):        R(field, "name", causality, "role", "reference")
 # field is the name with '.' replaced by '_' (vr_<field>); empty start/min/max are 0 (min = max: no range).
+# Options (the rig adapter's view of a contract, Makefile "the rig"): -v omit_role=ROLE leaves out the variables of
+# that role; -v prefix=NAME names the lists NAME_VARIABLES, NAME_ROLES (default CONTRACT_<PLANT>)
+# and NAME_NAME the contract's name.
 function fail(message) { print FILENAME ":" FNR ": " message > "/dev/stderr"; failed = 1; exit 1 }
 function c_string(s) { gsub(/\\/, "\\\\", s); gsub(/"/, "\\\"", s); return "\"" s "\"" }
 function number(s) { return s == "" ? "0" : s }
@@ -23,7 +26,8 @@ function split_csv(line, f,   n, i, c, quoted, field) {
     f[++n] = field
     return n
 }
-BEGIN { plant = ARGV[1]; sub(/.*\//, "", plant); sub(/\.csv$/, "", plant); PLANT = toupper(plant) }
+BEGIN { plant = ARGV[1]; sub(/.*\//, "", plant); sub(/\.csv$/, "", plant); PLANT = toupper(plant)
+        PREFIX = prefix != "" ? prefix : "CONTRACT_" PLANT }
 { sub(/\r$/, "") }
 /^#/ || !NF { next }
 !ncol {
@@ -38,6 +42,7 @@ BEGIN { plant = ARGV[1]; sub(/.*\//, "", plant); sub(/\.csv$/, "", plant); PLANT
     name = f[col["name"]]; causality = f[col["causality"]]; type = toupper(f[col["type"]])
     if (causality != "input" && causality != "output") fail(name ": causality must be input or output")
     if (type != "REAL" && type != "INTEGER") fail(name ": type must be Real or Integer")
+    if (omit_role != "" && f[col["role"]] == omit_role) next
     field = name; gsub(/\./, "_", field)
     unit = f[col["unit"]] == "" ? "1" : f[col["unit"]]
     n++
@@ -48,15 +53,17 @@ BEGIN { plant = ARGV[1]; sub(/.*\//, "", plant); sub(/\.csv$/, "", plant); PLANT
                    c_string(f[col["reference"]]))
 }
 function list(macro, args, rows,   i) {
-    printf "#define CONTRACT_%s_%s(%s)", PLANT, macro, args
+    printf "#define %s_%s(%s)", PREFIX, macro, args
     for (i = 1; i <= n; i++) printf " \\\n%s", rows[i]
     printf "\n\n"
 }
 END {
     if (failed) exit 1
     if (!n) { print FILENAME ": no variables" > "/dev/stderr"; exit 1 }
-    printf "/* Generated from fmus/contracts/%s.csv by fmus/fmi/contract_header.awk; edit the CSV, not this file. */\n", plant
-    printf "#ifndef CONTRACT_%s_H\n#define CONTRACT_%s_H\n\n", PLANT, PLANT
+    printf "/* Generated from fmus/contracts/%s.csv by fmus/fmi/contract_header.awk%s; edit the CSV, not this file. */\n",
+           plant, omit_role != "" ? " without its variables of role " omit_role : ""
+    printf "#ifndef %s_H\n#define %s_H\n\n", PREFIX, PREFIX
+    if (prefix != "") printf "#define %s_NAME \"%s\"\n\n", PREFIX, plant
     list("VARIABLES", "X, A", x)
     list("ROLES", "R", r)
     printf "#endif\n"

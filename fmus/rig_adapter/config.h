@@ -1,34 +1,39 @@
-/* The rig adapter: the actuator's contract, answered by a rig's I/O server (or the emulator) over the rig protocol
+/* The rig adapter: a plant contract answered by a rig's I/O server (or the emulator) over the rig protocol
  * (hardware/PROTOCOL.md). A step model: each doStep sends the command and returns the latest measurement.
- * Its inputs and outputs are the contract's by construction (contract_actuator.h is generated from
- * fmus/contracts/actuator.csv, as for the actuator FMU); the parameters and the outputs after them are the
- * adapter's own. */
+ * One source, one FMU per contract: the Makefile ("the rig") generates rig_contract.h from
+ * fmus/contracts/<plant>.csv (fmus/fmi/contract_header.awk, as for the plant FMUs) into a folder per contract, puts
+ * it on the include path and sets MODEL_IDENTIFIER: rig_adapter (the actuator), rig_adapter_robot2dof (the 2-DOF
+ * robot). Its inputs and outputs are the contract's by construction, except the inputs of role disturbance: on a
+ * rig the load is the physical world's, not a command, so the adapter has no such input (cosim/loop.py). The
+ * parameters and the outputs after them are the adapter's own. */
 #ifndef CONFIG_H
 #define CONFIG_H
 
-#include "contract_actuator.h"
+#include "rig_contract.h"
 
-#define MODEL_IDENTIFIER rig_adapter
+#ifndef MODEL_IDENTIFIER
+#error "MODEL_IDENTIFIER is set by the Makefile (rig_adapter, rig_adapter_<plant>)"
+#endif
 #define MODEL_DESCRIPTION                                                                                          \
-    "The actuator's contract served by a rig: each doStep sends the command to the rig's I/O server over UDP "    \
-    "(hardware/PROTOCOL.md) and returns the latest measurement. A measurement that does not come within "         \
+    "The " RIG_CONTRACT_NAME " contract served by a rig: each doStep sends the command to the rig's I/O server "  \
+    "over UDP (hardware/PROTOCOL.md) and returns the latest measurement. A measurement that does not come within "         \
     "receive_timeout is a missed deadline (fmi2Discard, the outputs hold); max_missed in a row end the session "  \
     "(fmi2Error). Contract outputs no rig measures (role diagnostic) are NaN."
 #define MODEL_HAS_DO_STEP
 #define MODEL_HAS_TERMINATE
-#define MODEL_CONTRACT "actuator"
-#define ADAPTER_CONTRACT_ROLES CONTRACT_ACTUATOR_ROLES
+#define MODEL_CONTRACT RIG_CONTRACT_NAME
+#define ADAPTER_CONTRACT_ROLES RIG_CONTRACT_ROLES
 
 /* the number of command channels: the contract's inputs */
 #define ADAPTER_IS_INPUT_input 1
 #define ADAPTER_IS_INPUT_output 0
 #define ADAPTER_COUNT_INPUT(type, field, name, causality, ...) +ADAPTER_IS_INPUT_##causality
 #define ADAPTER_COUNT_NONE(...)
-#define ADAPTER_COMMANDS (0 CONTRACT_ACTUATOR_VARIABLES(ADAPTER_COUNT_INPUT, ADAPTER_COUNT_NONE))
+#define ADAPTER_COMMANDS (0 RIG_CONTRACT_VARIABLES(ADAPTER_COUNT_INPUT, ADAPTER_COUNT_NONE))
 static const double adapter_safe_start[ADAPTER_COMMANDS] = {0.0};
 
 #define MODEL_VARIABLES(X, A)                                                                                      \
-    CONTRACT_ACTUATOR_VARIABLES(X, A)                                                                              \
+    RIG_CONTRACT_VARIABLES(X, A)                                                                              \
     X(STRING, rig_host, "rig_host", parameter, fixed, "", "127.0.0.1", 0, 0,                                      \
       "Name or address of the rig's I/O server. Default: this computer, where the emulator runs")                  \
     X(INTEGER, rig_port, "rig_port", parameter, fixed, "1", 50000, 1, 65535,                                       \
@@ -43,8 +48,8 @@ static const double adapter_safe_start[ADAPTER_COMMANDS] = {0.0};
       "Missed measurements in a row that end the session with fmi2Error. Default: 10: at 10 % loss each way "      \
       "(19 % of the exchanges) 10 misses in a row come once in 0.19^-10 = 1.6e7 steps, 4.6 h at 1 kHz")            \
     A(REAL, safe_command, ADAPTER_COMMANDS, "safe_command", parameter, fixed, "1", adapter_safe_start, -1.0, 1.0,   \
-      "Command the rig applies when the session ends or its commands stop (its watchdog). Default: 0, the valve "  \
-      "centred")                                                                                                   \
+      "Command the rig applies when the session ends or its commands stop (its watchdog), per command channel. "  \
+      "Default: 0, every valve centred")                                                                                                   \
     X(REAL, deadline_slack, "deadline_slack", output, discrete, "s", 0, 0, 0,                                      \
       "The step's deadline (first step's start + (k + 1) period) minus the end of its exchange; < 0: an overrun")  \
     X(INTEGER, overruns, "overruns", output, discrete, "1", 0, 0, 0, "Steps whose exchange ended after their deadline") \
