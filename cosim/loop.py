@@ -17,6 +17,12 @@ A controller that owns its task (the robot's) reads no reference: then there is 
   the sensor channels, the tracked and the truth outputs.  With ``plant.kind = "rig"`` it is the rig adapter FMU
   (:mod:`cosim.rig`): the same contract, answered by the rig, a missed measurement held (Discard), the adapter's
   own outputs (deadline slack, overruns, lost frames, sample age, ...) recorded.
+
+On a rig the disturbance inputs are the physical world's, not the master's: whatever loads the robot's end effector
+(a weight, a spring, a hand) acts on the rig itself, so the rig adapter has no disturbance inputs
+(fmus/rig_adapter/config.h) and the loop of a rig has no ``load`` block.  The rule: a rig scenario runs with the
+rig's own load, and a ``[disturbance]`` that asks the master for a load (``magnitude`` > 0) is refused under that
+key, since a rig cannot apply a force it is not given (:func:`_rig_disturbance`).
 """
 
 from __future__ import annotations
@@ -114,6 +120,17 @@ def _channels(sc: Scenario, ctrl: Block) -> list[str]:
     return channels + [n for n in sc.sensors if n not in channels]
 
 
+def _rig_disturbance(sc: Scenario) -> None:
+    """Refuse a rig scenario whose [disturbance] asks for a load: the rig adapter has no disturbance input."""
+    magnitude = (sc.disturbance or {}).get("magnitude", 0.0)
+    if magnitude > 0:
+        raise ScenarioError("disturbance.magnitude", f"{magnitude:g} N asks for a load on the rig, but a rig's "
+                                                     f"disturbance inputs {list(sc.contract.disturbances)} are the "
+                                                     f"physical world's (its own load), not the master's: set "
+                                                     f"disturbance.magnitude = 0 or leave [disturbance] out, and load "
+                                                     f"the rig itself", sc.source_of("disturbance.magnitude"))
+
+
 def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback=None,
                plant: FMUBlock | None = None, keep_plant: bool = False) -> Loop:
     """The loop of a scenario, blocks added and connected (the caller terminates it).
@@ -141,13 +158,12 @@ def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback
             outs.append(n)
     created = plant is None
     owns_plant = created and not keep_plant
-    plant_inputs = [*contract.commands, *contract.disturbances]
+    disturbances = () if sc.rig is not None else contract.disturbances  # a rig's load is its own
+    plant_inputs = [*contract.commands, *disturbances]
     if sc.rig is not None:  # the rig at plant.address, through the adapter; its own outputs are recorded too
         if not created:
             raise ValueError("a rig's plant block cannot be reused: it is a session with the rig")
-        if contract.disturbances:
-            raise ScenarioError("plant.kind", f"the rig adapter has no disturbance inputs "
-                                              f"{list(contract.disturbances)}", sc.source_of("plant.kind"))
+        _rig_disturbance(sc)
         owns_plant = True  # nor kept: the session ends with the loop
         adapter = plant_variables(sc.rig.adapter)
         own = [n for n, v in adapter.items() if v.causality == "output" and n not in contract.outputs]
@@ -171,7 +187,7 @@ def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback
     if contract.references:
         (reference_name,) = contract.references
         ref = build_reference(sc.reference, reference_name, contract.reference_unit(reference_name))
-    load = PlanarLoad.from_spec(sc.disturbance, contract.disturbances) if contract.disturbances else None
+    load = PlanarLoad.from_spec(sc.disturbance, disturbances) if disturbances else None
 
     m = Master()
     try:
@@ -182,7 +198,7 @@ def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback
         m.add(sensors, SENSOR_BLOCK)
         m.add(ctrl, CONTROLLER_BLOCK)
         m.add(plant, PLANT_BLOCK)
-        for n in contract.disturbances:
+        for n in disturbances:
             m.connect(f"{DISTURBANCE_BLOCK}.{n}", f"{PLANT_BLOCK}.{n}")
         for n in channels:
             m.connect(f"{PLANT_BLOCK}.{n}", f"{SENSOR_BLOCK}.{n}")

@@ -8,7 +8,8 @@
     kind = "rig"                           # "fmu" (default: simulate plant.fmu) | "rig"
     address = "127.0.0.1:50000"            # host:port of the rig's I/O server (required with kind = "rig")
     [plant.rig]                            # optional: parameters of the rig adapter FMU, checked against it
-    fmu = "fmus/build/rig_adapter.fmu"     #   the adapter (default); it must implement plant.fmu's contract
+    fmu = "fmus/build/rig_adapter.fmu"     #   the adapter; it must implement plant.fmu's contract (default: the
+                                           #   contract's, rig_adapter.fmu or rig_adapter_<plant>.fmu, RIG_ADAPTERS)
     receive_timeout = 5e-4                 #   s (default: half the step); max_missed, safe_command likewise
 
 The adapter's ``rig_host``, ``rig_port`` and ``period`` come from ``plant.address`` and ``step``. So
@@ -30,11 +31,12 @@ from .contracts import Contract, ContractError, contract_for_fmu
 from .fmu_description import plant_variables, settable_parameters
 from .schema import REPO, resolve_path
 
-__all__ = ["PLANT_KINDS", "RIG_ADAPTER", "RigPlant", "parse_address", "check_rig", "rig_counters", "rig_summary",
+__all__ = ["PLANT_KINDS", "RIG_ADAPTERS", "RigPlant", "parse_address", "check_rig", "rig_counters", "rig_summary",
            "format_rig_summary"]
 
 PLANT_KINDS = ("fmu", "rig")
-RIG_ADAPTER = "fmus/build/rig_adapter.fmu"
+RIG_ADAPTERS = {"actuator": "fmus/build/rig_adapter.fmu", "robot2dof": "fmus/build/rig_adapter_robot2dof.fmu"}
+"""The rig adapter FMU of each contract a rig serves (one source, fmus/rig_adapter/; the Makefile's rig section)."""
 RIG_KEYS = ("kind", "address", "rig")
 """The keys of [plant] this module reads."""
 SET_BY = {"rig_host": "plant.address", "rig_port": "plant.address", "period": "step"}
@@ -62,6 +64,8 @@ class RigPlant:
     host: str
     port: int
     parameters: dict[str, Any] = field(default_factory=dict)
+    plant: str = "actuator"
+    """The contract the adapter implements."""
 
     def fmu_parameters(self, step: float) -> dict[str, Any]:
         """Every parameter set on the adapter FMU for a scenario of communication step ``step`` (s)."""
@@ -76,7 +80,7 @@ class RigPlant:
             adapter = str(self.adapter.resolve().relative_to(REPO))
         except ValueError:
             adapter = str(self.adapter)
-        if adapter != RIG_ADAPTER:
+        if adapter != RIG_ADAPTERS.get(self.plant):
             rig["fmu"] = adapter
         out: dict[str, Any] = {"kind": "rig", "address": f"{host}:{self.port}"}
         if rig:
@@ -97,7 +101,11 @@ def check_rig(c: Checker, plant: Mapping[str, Any], contract: Contract) -> RigPl
     except ValueError as e:
         raise c.error("plant.address", str(e)) from None
     table = c.table(plant, "rig", "plant")
-    adapter = resolve_path(c.string(table, "fmu", "plant.rig", RIG_ADAPTER))
+    default = RIG_ADAPTERS.get(contract.plant)
+    if default is None and "fmu" not in table:
+        raise c.error("plant.kind", f"no rig adapter is built for the {contract.plant} contract (there are adapters "
+                                    f"for {', '.join(RIG_ADAPTERS)}); name one in plant.rig.fmu")
+    adapter = resolve_path(c.string(table, "fmu", "plant.rig", default))
     if not adapter.is_file():
         raise c.error("plant.rig.fmu", f"file not found: {adapter} (build it with `make fmus`)")
     try:
@@ -119,7 +127,7 @@ def check_rig(c: Checker, plant: Mapping[str, Any], contract: Contract) -> RigPl
             raise c.error(full, f"the rig adapter ({adapter.name}) has no parameter {k!r}"
                                 f"{close_matches(k, [n for n in settable if n not in SET_BY])}")
         parameters[k] = c.plant_value(settable[k], v, full)
-    return RigPlant(adapter, host, port, parameters)
+    return RigPlant(adapter, host, port, parameters, contract.plant)
 
 
 COUNTERS = ("overruns", "lost_frames", "late_frames", "rejected_frames", "sensor_dropouts")
