@@ -25,7 +25,7 @@ per instance: ``line_length`` -> ``line_a_length line_b_length``.  The rule (:me
 given in; so ``line_length = 5`` with ``line_b_length = 2`` gives line A 5 m and line B 2 m.
 
 Which contract an FMU implements: the ``<Contract name="..."/>`` element under ``<VendorAnnotations><Tool
-name="pneumatic-lines">`` of its modelDescription.xml, else its model identifier (:func:`contract_name`).
+name="pneumatic-lines">`` (FMI 3.0: ``<Annotations><Annotation type="pneumatic-lines">``) of its modelDescription.xml, else its model identifier (:func:`contract_name`).
 """
 
 from __future__ import annotations
@@ -312,8 +312,10 @@ def contract_name(fmu: str | os.PathLike) -> str:
 def _contract_name(fmu: str, mtime: float, size: int) -> str:
     with zipfile.ZipFile(fmu) as z:
         root = ElementTree.fromstring(z.read("modelDescription.xml"))
-    for tool in root.iterfind("VendorAnnotations/Tool"):
-        if tool.get("name") == TOOL:
+    tools = [(t, "name") for t in root.iterfind("VendorAnnotations/Tool")] + \
+        [(t, "type") for t in root.iterfind("Annotations/Annotation")]  # FMI 2.0, FMI 3.0
+    for tool, key in tools:
+        if tool.get(key) == TOOL:
             element = tool.find("Contract")
             if element is not None and element.get("name"):
                 return element.get("name")

@@ -17,6 +17,11 @@ reads its report (JSON lines on its stdout).
     with Emulator(parameters={"line_length": 10.0}, loss=0.1) as emu:
         ...  # connect to emu.port
     emu.report  # the final counters
+
+Any contract with a rig adapter: ``--plant robot2dof`` serves the 2-DOF robot's channels with its FMU
+(``fmus/build/robot2dof.fmu``) as the driver. The driver writes only the command channels; the FMU's other inputs,
+the robot's disturbance inputs ``F_ex`` and ``F_ey``, stay at their start value 0 N. That is the emulated rig's own
+load: none (a rig's load is the physical world's; the master sends none, ``cosim/loop.py``).
 """
 from __future__ import annotations
 
@@ -40,10 +45,14 @@ from cosim.contracts import load_contract
 
 from .contract import REPO, rig_channels
 
-__all__ = ["SERVER", "Emulator", "EmulatorError", "server_arguments"]
+__all__ = ["SERVER", "Emulator", "EmulatorError", "default_fmu", "server_arguments"]
 
 SERVER = REPO / "fmus" / "build" / "rig_server"
-DEFAULT_FMU = REPO / "fmus" / "build" / "actuator.fmu"
+
+
+def default_fmu(plant: str) -> Path:
+    """The plant FMU that emulates the rig of the contract ``plant``: ``fmus/build/<plant>.fmu``."""
+    return REPO / "fmus" / "build" / f"{plant}.fmu"
 
 
 class EmulatorError(RuntimeError):
@@ -100,7 +109,8 @@ class Emulator:
 
     Args:
         port: UDP port on 127.0.0.1 (0: a free one; read :attr:`port` after :meth:`start`).
-        fmu: the plant FMU (default: the actuator).
+        fmu: the plant FMU (default: the contract's, :func:`default_fmu`); its inputs other than the command
+            channels (the robot's disturbance inputs) keep their start values.
         plant: the contract whose channels are served.
         parameters: plant FMU parameters (the emulated rig's physics).
         loss: probability of dropping each arriving frame and each reply (or ``loss_in`` / ``loss_out``).
@@ -116,12 +126,13 @@ class Emulator:
         seed: seed of the fault stream.
     """
 
-    def __init__(self, port: int = 0, fmu: str | os.PathLike = DEFAULT_FMU, plant: str = "actuator",
+    def __init__(self, port: int = 0, fmu: str | os.PathLike | None = None, plant: str = "actuator",
                  parameters: Mapping[str, float | int] | None = None, *, loss: float = 0.0,
                  loss_in: float | None = None, loss_out: float | None = None, delay_ms: float = 0.0,
                  jitter_ms: float = 0.0, dropout: float = 0.0, kill_after_commands: int | None = None,
                  kill_after_s: float | None = None, watchdog_periods: int = 10, sampling: str = "end",
                  clock: str = "sequence", seed: int = 1, server: str | os.PathLike = SERVER):
+        fmu = default_fmu(plant) if fmu is None else fmu
         if not Path(server).exists():
             raise FileNotFoundError(f"{server} is missing: build it with `make hardware`")
         if not Path(fmu).exists():
@@ -310,7 +321,7 @@ def format_counters(c: Mapping[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hardware.emulator", description=__doc__.split("\n\n")[0])
     p.add_argument("--port", type=int, required=True, help="UDP port on 127.0.0.1 (0: any free one)")
-    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="the plant FMU (default: %(default)s)")
+    p.add_argument("--fmu", help="the plant FMU (default: fmus/build/PLANT.fmu)")
     p.add_argument("--plant", default="actuator", help="the contract (fmus/contracts/PLANT.csv)")
     p.add_argument("--scenario", help="take the plant parameters from this scenario's [plant.parameters]")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="a plant parameter")
