@@ -5,6 +5,8 @@ scenario that asks the master for a load is refused."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from fmpy import read_model_description
@@ -17,6 +19,7 @@ from cosim.fmu_description import plant_variables
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
 from fmi_calls import needed_libraries
+from hardware.client import contract_hash
 from hardware.contract import rig_channels
 from hardware.emulator import Emulator
 
@@ -117,3 +120,13 @@ def test_a_robot_rig_scenario_that_asks_for_a_load_is_refused_naming_the_key():
         run_scenario(sc, None, plots=False)
     assert e.value.key == "disturbance.magnitude", str(e.value)
     assert "50 N" in e.value.problem and "F_ex" in e.value.problem, e.value.problem
+
+
+def test_the_protocol_document_lists_the_robots_channels_and_hash():
+    text = (ROOT / "hardware" / "PROTOCOL.md").read_text(encoding="utf-8")
+    ch = rig_channels("robot2dof")
+    listed = re.search(r"For the 2-DOF robot .*? command frame has 4 channels, the valve commands (.*?) \(1, .*?"
+                       r"The measurement frame has 16, in this order: (.*?)\. Its contract hash", text, re.S)
+    assert tuple(re.findall(r"`(\w+)`", listed.group(1))) == ch.command
+    assert tuple(re.findall(r"`(\w+)`", listed.group(2))) == ch.measure
+    assert f"**0x{contract_hash(ch.command, ch.measure):08x}**" in text
