@@ -16,15 +16,16 @@
 #endif
 #define MODEL_DESCRIPTION                                                                                          \
     "The " RIG_CONTRACT_NAME " contract served by a rig: each doStep sends the command to the rig's I/O server "  \
-    "over UDP (hardware/PROTOCOL.md) and returns the latest measurement. A measurement that does not come within "         \
-    "receive_timeout is a missed deadline (fmi2Discard, the outputs hold); max_missed in a row end the session "  \
-    "(fmi2Error). Contract outputs no rig measures (role diagnostic) are NaN."
+    "over UDP (hardware/PROTOCOL.md) and returns the latest measurement. A measurement that does not come "        \
+    "within receive_timeout is a missed deadline (fmi2Discard, the outputs hold); max_missed in a row end the "   \
+    "session (fmi2Error). Contract outputs no rig measures (role diagnostic) are NaN; the contract's disturbance " \
+    "inputs are the rig's physical load, not inputs here."
 #define MODEL_HAS_DO_STEP
 #define MODEL_HAS_TERMINATE
 #define MODEL_CONTRACT RIG_CONTRACT_NAME
 #define ADAPTER_CONTRACT_ROLES RIG_CONTRACT_ROLES
 
-/* the number of command channels: the contract's inputs */
+/* the number of command channels: the inputs of rig_contract.h (the contract's, its disturbance inputs left out) */
 #define ADAPTER_IS_INPUT_input 1
 #define ADAPTER_IS_INPUT_output 0
 #define ADAPTER_COUNT_INPUT(type, field, name, causality, ...) +ADAPTER_IS_INPUT_##causality
@@ -33,7 +34,7 @@
 static const double adapter_safe_start[ADAPTER_COMMANDS] = {0.0};
 
 #define MODEL_VARIABLES(X, A)                                                                                      \
-    RIG_CONTRACT_VARIABLES(X, A)                                                                              \
+    RIG_CONTRACT_VARIABLES(X, A)                                                                                   \
     X(STRING, rig_host, "rig_host", parameter, fixed, "", "127.0.0.1", 0, 0,                                      \
       "Name or address of the rig's I/O server. Default: this computer, where the emulator runs")                  \
     X(INTEGER, rig_port, "rig_port", parameter, fixed, "1", 50000, 1, 65535,                                       \
