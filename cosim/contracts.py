@@ -25,7 +25,8 @@ per instance: ``line_length`` -> ``line_a_length line_b_length``.  The rule (:me
 given in; so ``line_length = 5`` with ``line_b_length = 2`` gives line A 5 m and line B 2 m.
 
 Which contract an FMU implements: the ``<Contract name="..."/>`` element under ``<VendorAnnotations><Tool
-name="pneumatic-lines">`` (FMI 3.0: ``<Annotations><Annotation type="pneumatic-lines">``) of its modelDescription.xml, else its model identifier (:func:`contract_name`).
+name="pneumatic-lines">`` (FMI 3.0: ``<Annotations><Annotation type="pneumatic-lines">``) of its
+modelDescription.xml, else its model identifier (:func:`contract_name`).
 """
 
 from __future__ import annotations
