@@ -44,8 +44,8 @@ __all__ = ["TOLERANCE", "NOT_CROSS_CHECKED", "CrossCheckFiles", "find_fmus", "re
 TOLERANCE = Tolerance(value_rel=2e-3, time_rel=2e-3)
 """Tube half-sizes: 2e-3 of the range and of the span, the CSV compare settings of the FMI cross-check results."""
 
-NOT_CROSS_CHECKED = {"rig_adapter": "its outputs are the rig's measurements (hardware/), there is no model to "
-                                    "give a reference"}
+_RIG = "its outputs are the rig's measurements (hardware/), there is no model to give a reference"
+NOT_CROSS_CHECKED = {"rig_adapter": _RIG, "rig_adapter_robot2dof": _RIG}
 """FMUs without cross-check files, and why."""
 
 REPO = Path(__file__).resolve().parents[1]
