@@ -186,12 +186,6 @@ def tune(args) -> int:
     return t.main(args)
 
 
-def study(args) -> int:
-    from . import study as st
-
-    return st.main(args)
-
-
 def demo(args) -> int:
     from . import demo as d
 
@@ -199,6 +193,8 @@ def demo(args) -> int:
 
 
 STUDIES = {
+    "turkseven": ("cosim.study", "Turkseven & Ueda 2017: the 32 cases of Table I / Fig. 6-10 through the sweep "
+                  "engine (cached tuned gains or --retune), verdicts, sensitivity"),
     "herzig": ("cosim.study_herzig", "Herzig et al. 2018: the 2-DOF robot's Table 4, damping and tracking claims"),
 }
 """``python -m cosim study NAME``: NAME -> (module with add_arguments(parser) and main(args), help). One line per
@@ -302,17 +298,6 @@ def main(argv=None) -> int:
     p.add_argument("--popsize", type=_jobs, default=2, help="differential evolution popsize (default 2)")
     p.add_argument("--maxiter", type=int, default=1, help="generations after the start (default 1)")
     p.set_defaults(func=tune)
-
-    p = sub.add_parser("study", help="a paper's study with verdicts: DIR/report.html",
-                       description="Run a study (turkseven: the 32 cases of Turkseven & Ueda 2017 through the "
-                                   "sweep engine, with the cached tuned gains or --retune) and write "
-                                   "DIR/report.html with its figures and tables.")
-    p.add_argument("name", choices=["turkseven"], help="the study")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--retune", action="store_true", help="tune the gains again instead of loading the cached ones")
-    p.add_argument("--workers", type=_jobs, default=None, help="parallel runs (default: the CPUs)")
-    p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity section's runs")
-    p.set_defaults(func=study)
 
     p = sub.add_parser("demo", help="both controllers, 10 m line, 1 Hz sine and a step: MSE table, comparison.png")
     p.add_argument("--out", default="out", help="output directory (default: out)")

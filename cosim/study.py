@@ -1,4 +1,4 @@
-"""``python -m cosim study NAME --out DIR``: a paper's study run through the sweep engine, written as DIR/report.html.
+"""``python -m cosim study turkseven --out DIR``: a paper's study run through the sweep engine, written as DIR/report.html.
 
 Studies: ``turkseven`` (:mod:`cosim.study_turkseven`, Turkseven & Ueda 2017: the 32 cases of Table I / Fig. 6-10,
 verdicts on the paper's claims, sensitivity).  Exit status 0: the report is written, 1: some case failed (the
@@ -11,11 +11,18 @@ import sys
 import time
 
 
+def add_arguments(p) -> None:
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--retune", action="store_true", help="tune the gains again instead of loading the cached ones")
+    p.add_argument("--workers", type=int, default=None, help="parallel runs, >= 1 (default: the CPUs)")
+    p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity section's runs")
+
+
 def main(args) -> int:
     from .result_dir import OutputError
 
-    if args.name != "turkseven":
-        print(f"error: no study {args.name!r} (available: turkseven)", file=sys.stderr)
+    if args.workers is not None and args.workers < 1:
+        print(f"error: --workers = {args.workers} must be >= 1", file=sys.stderr)
         return 2
     from . import study_turkseven as st
 

@@ -88,3 +88,16 @@ def test_report_shows_every_figure_and_fills_every_table(small_study):
         assert needle in text, needle
     assert len(small_study.verdicts) == 4
     assert all(v.evidence for v in small_study.verdicts)
+
+
+def test_the_cli_lists_both_studies_and_refuses_bad_workers(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    r = subprocess.run([sys.executable, "-m", "cosim", "study", "--help"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0 and "turkseven" in r.stdout and "herzig" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "cosim", "study", "turkseven", "--out", str(tmp_path / "x"),
+                        "--workers", "0"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "--workers = 0" in r.stderr and not (tmp_path / "x").exists()
