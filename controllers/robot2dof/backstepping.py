@@ -78,10 +78,8 @@ are frozen while a valve of that cylinder is saturated (anti-windup; not in the 
 
 from __future__ import annotations
 
-from typing import Any, Mapping
-
 from .block import RobotController
-from .tuning import default_gains, BACKSTEPPING_GAINS
+from .tuning import BACKSTEPPING_GAINS
 
 __all__ = ["BacksteppingController"]
 
@@ -107,16 +105,6 @@ class BacksteppingController(RobotController):
     GAINS = BACKSTEPPING_GAINS
     _c_kind = "backstepping"
     _gain_struct, _state_struct = "BacksteppingGains", "BacksteppingState"
-
-    @classmethod
-    def default_gains(cls, plant: Mapping[str, Any] | None = None, sample_time: float = 1e-3) -> dict:
-        return default_gains("backstepping", plant, sample_time)
-
-    def __init__(self, plant: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
-                 sample_time: float = 1e-3, reference=None, task: Mapping[str, Any] | None = None):
-        merged = self.default_gains(plant, sample_time)
-        merged.update(gains or {})
-        super().__init__(plant, merged, sample_time, reference, task)
 
     def _fill_gains(self, c, g):
         for name in ("C3", "C4", "Ki3", "C7", "C8", "Ki7"):

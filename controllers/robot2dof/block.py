@@ -24,6 +24,7 @@ from .ports import MEASURED, OUTPUTS, REFERENCE
 from .native import library, struct
 from .plant import robot_model
 from .references import TASK_KEYS, task_reference
+from .tuning import default_gains
 
 __all__ = ["MEASURED", "REFERENCE", "OUTPUTS", "RobotController", "check_gains"]
 
@@ -65,8 +66,14 @@ class RobotController(Block):
     task_keys = tuple(TASK_KEYS)
     """Keys of a scenario's [controller] table that set the task (controllers.robot2dof.references)."""
 
-    def __init__(self, plant: Mapping[str, Any] | None, gains: Mapping[str, Any], sample_time: float,
-                 reference=None, task: Mapping[str, Any] | None = None):
+    @classmethod
+    def default_gains(cls, plant: Mapping[str, Any] | None = None, sample_time: float = 1e-3) -> dict:
+        return default_gains(cls._c_kind, plant, sample_time)
+
+    def __init__(self, plant: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
+                 sample_time: float = 1e-3, reference=None, task: Mapping[str, Any] | None = None):
+        """``gains``: over the kind's defaults (:meth:`default_gains`, controllers.robot2dof.tuning)."""
+        gains = {**self.default_gains(plant, sample_time), **(gains or {})}
         if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time) and 1e-5 <= sample_time <= 0.01):
             raise ValueError(f"sample_time = {sample_time!r} s is outside the valid range [1e-05, 0.01] s")
         self.sample_time = float(sample_time)

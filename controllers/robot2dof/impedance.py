@@ -30,10 +30,8 @@ structure chosen, and why:
 
 from __future__ import annotations
 
-from typing import Any, Mapping
-
 from .block import RobotController
-from .tuning import IMPEDANCE_GAINS, default_gains
+from .tuning import IMPEDANCE_GAINS
 
 __all__ = ["ImpedanceController"]
 
@@ -57,16 +55,6 @@ class ImpedanceController(RobotController):
     GAINS = IMPEDANCE_GAINS
     _c_kind = "impedance"
     _gain_struct, _state_struct = "ImpedanceGains", "ImpedanceState"
-
-    @classmethod
-    def default_gains(cls, plant: Mapping[str, Any] | None = None, sample_time: float = 1e-3) -> dict:
-        return default_gains("impedance", plant, sample_time)
-
-    def __init__(self, plant: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
-                 sample_time: float = 1e-3, reference=None, task: Mapping[str, Any] | None = None):
-        merged = self.default_gains(plant, sample_time)
-        merged.update(gains or {})
-        super().__init__(plant, merged, sample_time, reference, task)
 
     def _fill_gains(self, c, g):
         for name in ("force_gain", "force_integral", "stiffness_gain", "gravity_compensation",
