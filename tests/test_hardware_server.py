@@ -346,14 +346,19 @@ def test_an_injected_delay_is_part_of_the_round_trip():
 
 def test_with_the_wall_clock_the_emulated_plant_keeps_moving_between_commands():
     """clock=wall: a command applies from the period its arrival falls in, the previous one held until then. After
-    command 0, 100 ms of silence at a 20 ms period: command 1 lands in period 4, 5 or 6 (5 give or take this
-    machine's scheduling), not in period 1 as with clock=sequence."""
+    command 0, 100 ms of silence at a 20 ms period: command 1 lands in the period the server's clock puts it in (5 on
+    an idle machine, later on a loaded one), not in period 1 as with clock=sequence. The client's clock brackets the
+    server's time between the two arrivals, so the test names the periods it may fall in without guessing the load."""
     period = 20e-3
     with Emulator(parameters=PARAMS, watchdog_periods=QUIET, clock="wall") as emu:
         with connect(emu, period=period) as c:
+            t0 = time.monotonic()
             assert c.exchange(0.0, [0.4]) == OK
+            t1 = time.monotonic()
             time.sleep(0.1)
+            t2 = time.monotonic()
             assert c.exchange(period, [-0.4]) == OK
+            t3 = time.monotonic()
             after = c.values
 
     def plant_after(commands):
@@ -366,7 +371,10 @@ def test_with_the_wall_clock_the_emulated_plant_keeps_moving_between_commands():
         finally:
             b.terminate()
 
-    assert after in [plant_after([0.4] * j + [-0.4]) for j in (4, 5, 6)]
+    # the server rounds the time between arrivals to whole periods; that time lies in [t2 - t1, t3 - t0]
+    earliest, latest = round((t2 - t1) / period), round((t3 - t0) / period)
+    assert earliest >= 5
+    assert after in [plant_after([0.4] * j + [-0.4]) for j in range(earliest, latest + 1)]
     assert after != plant_after([0.4, -0.4])
 
 
