@@ -80,10 +80,16 @@ controllers and reported: :func:`tuning_report` returns the gains with every num
      came back amplified; at 2 Hz both controllers amplified the reference 1.4-2 times, the steps overshot
      56-83 % and the MSS held a 20 Hz limit cycle on 10 m.  G scaled by 0 .. 1 moved the 2 Hz amplitude ratio
      from 0.4-0.8 to 1.4-2.0 (measured): the loop through G sits close to its own instability.
-   * preview_s = p L / c (c = sqrt(R T), the longer line): the feed-forward leads by the line's transport delay,
-     which neither lumped model has.  p = 1 for the SMC (its model has no line at all); p = 0.6 for the MSS,
-     whose two-segment inversion already leads by part of it (p = 1 led the MSS by 15-18 degrees at 2 Hz,
-     measured).  It needs the input F_ref_preview (controllers.preview).
+   * prediction_s = p L / c (c = sqrt(R T), the longer line; p = prediction_smc, prediction_mss): the feed-forward
+     rate extrapolated by (part of) the line's transport delay, which neither lumped model has.  On a step it
+     misleads: the Taylor series of the rate's pulse swings negative after it, the valve saturates on the pulse
+     only, and the command reverses (undershoot ~70 % on 10 m, flagged; README, "The main job").
+   * preview_s (0 in the rule): the same lead from the reference itself, input F_ref_preview, which the loop serves
+     from the scenario's reference (cosim.reference).  p = 1 for the SMC (its model has no line at all), 0.6 for
+     the MSS, whose two-segment inversion already leads by part of it (p = 1 led the MSS by 15-18 degrees at 2 Hz,
+     measured).  With preview_s = L/c and prediction_s = 0 the SMC's 10 m step does not go the wrong way
+     (measured: README); the rule keeps the prediction because the study's tuned gains and the golden traces
+     were made with it.
    * integral_band = 1.5 N (10 % of the tests' 15 N step): the force-error integral runs only near the
      reference, so a step's first transient (valve at its limits, the line's delay) charges no integral that
      overshoots afterwards (MSS on 10 m: 44 -> 16 % overshoot, measured).

@@ -7,7 +7,7 @@ result directory under OUT with its trace and plots (see cosim.run for the files
 * ``smc_step``, ``mss_step``: the same with the sweep's built-in ``step`` preset (5 -> 20 N at 1.5 s, evaluated
   from the step to 4 s; :mod:`cosim.sweep_file`).
 
-Then prints the MSE table (MSE_F, MSE_V, chamber-pressure-estimate MSE, step settling time and overshoot),
+Then prints the MSE table (MSE_F, MSE_V, chamber-pressure-estimate MSE, step settling time, overshoot and undershoot),
 writes it as OUT/summary.csv and OUT/summary.json, and draws OUT/comparison.png: the force tracking of the
 two controllers side by side (columns), sine and step (rows), on the same force scale per row.  The sweep's own
 OUT/results.csv (every metric of the four runs) is written too.  The demo always runs its cases again.
@@ -89,7 +89,7 @@ def format_metrics(summary: Mapping[str, Any]) -> str:
                          f"{each})")
     if summary.get("reference", {}).get("type") == "step":
         lines.append(f"  settling time (2 %) = {_f(m.get('settling_time'))} s, "
-                     f"overshoot = {_f(m.get('overshoot_percent'))} %")
+                     f"overshoot = {_f(m.get('overshoot_percent'))} %, undershoot = {_f(m.get('undershoot_percent'))} %")
     if m.get("max_excursion") is not None:
         lines.append(f"  environment displacement max |x - x_rest| = {100 * m['max_excursion']:.3g} cm")
     rt = summary.get("realtime_factor")
@@ -107,6 +107,7 @@ COLUMNS = (
     ("rms_pressure_estimate_kpa", "p_est RMS (kPa)", ".3g"),
     ("settling_time", "settling (s)", ".3f"),
     ("overshoot_percent", "overshoot (%)", ".3g"),
+    ("undershoot_percent", "undershoot (%)", ".3g"),
     ("max_excursion_cm", "|x - x_rest| max (cm)", ".2f"),
     ("status", "status", "{}"),
 )
@@ -133,6 +134,7 @@ def table_rows(summaries: Sequence[tuple[str, Mapping[str, Any]]]) -> list[dict[
             "mse_pressure_estimate": pe,
             "rms_pressure_estimate_kpa": None if pe is None else math.sqrt(pe) / 1e3,
             "settling_time": m.get("settling_time"), "overshoot_percent": m.get("overshoot_percent"),
+            "undershoot_percent": m.get("undershoot_percent"),
             "max_excursion_cm": None if m.get("max_excursion") is None else 100 * m["max_excursion"],
             "status": s.get("status"),
         })

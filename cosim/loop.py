@@ -8,7 +8,9 @@
 
 A controller that owns its task (the robot's) reads no reference: then there is no ``ref`` block.
 
-* ``ref``: the contract's reference signal (actuator: ``F_ref``, N) from the scenario's ``[reference]``.
+* ``ref``: the contract's reference signal (actuator: ``F_ref``, N) from the scenario's ``[reference]``; for a
+  controller with the input ``<reference>_preview`` (option ``preview_s`` > 0), also that signal ``preview_s``
+  seconds ahead (``F_ref_preview``, :mod:`cosim.reference`).
 * ``sensor``: one channel per measured output the controller reads (and per ``[sensors.X]`` table): Gaussian
   noise then quantization, seeded (:class:`cosim.sensors.Sensors`).
 * ``ctrl``: the controller (``controller.kind``, :mod:`cosim.controller_factory`), stepped every ``step`` s.  Its
@@ -39,7 +41,7 @@ from .controller_factory import ControllerFactory
 from .fmu_block import FMUBlock
 from .fmu_description import plant_variables
 from .master import Master
-from .reference import Reference, build_reference
+from .reference import PREVIEW_SUFFIX, Reference, build_reference
 from .disturbance import PlanarLoad
 from .scenario import Scenario, task_keys_of
 from .sensors import Sensors
@@ -106,8 +108,9 @@ def _channels(sc: Scenario, ctrl: Block) -> list[str]:
     """The sensor channels: the measured outputs the controller reads, then the other ``[sensors.X]``."""
     contract = sc.contract
     channels: list[str] = []
+    previews = {r + PREVIEW_SUFFIX for r in contract.references}
     for name in ctrl.input_names:
-        if name in contract.references:
+        if name in contract.references or name in previews:
             continue
         if name not in contract.measured:
             what = (f"a {contract.variable(name).role} output" if name in contract.outputs
@@ -129,6 +132,15 @@ def _rig_disturbance(sc: Scenario) -> None:
                                                      f"physical world's (its own load), not the master's: set "
                                                      f"disturbance.magnitude = 0 or leave [disturbance] out, and load "
                                                      f"the rig itself", sc.source_of("disturbance.magnitude"))
+
+
+def _preview_s(sc: Scenario, ctrl: Block) -> float:
+    """How far ahead (s) a controller with a preview input reads the reference: its attribute ``preview_s``."""
+    ahead = getattr(ctrl, "preview_s", None)
+    if not isinstance(ahead, (int, float)) or not ahead > 0:
+        raise ScenarioError("controller", f"the controller reads a reference preview but says no preview_s > 0 s "
+                                          f"(it has {ahead!r})", sc.source_of("controller.kind"))
+    return float(ahead)
 
 
 def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback=None,
@@ -186,9 +198,12 @@ def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback
     ref = None
     if contract.references:
         (reference_name,) = contract.references
-        ref = build_reference(sc.reference, reference_name, contract.reference_unit(reference_name))
+        previewed = reference_name + PREVIEW_SUFFIX in ctrl.input_names
+        ref = build_reference(sc.reference, reference_name, contract.reference_unit(reference_name),
+                              preview_s=_preview_s(sc, ctrl) if previewed else 0.0)
     load = PlanarLoad.from_spec(sc.disturbance, disturbances) if disturbances else None
 
+    ref_outputs = {p.name for p in ref.outputs} if ref is not None else set()
     m = Master()
     try:
         if ref is not None:
@@ -203,7 +218,7 @@ def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback
         for n in channels:
             m.connect(f"{PLANT_BLOCK}.{n}", f"{SENSOR_BLOCK}.{n}")
         for name in ctrl.input_names:
-            src = REFERENCE_BLOCK if name in contract.references else SENSOR_BLOCK
+            src = REFERENCE_BLOCK if name in contract.references or name in ref_outputs else SENSOR_BLOCK
             m.connect(f"{src}.{name}", f"{CONTROLLER_BLOCK}.{name}")
         for n in contract.commands:
             m.connect(f"{CONTROLLER_BLOCK}.{n}", f"{PLANT_BLOCK}.{n}")

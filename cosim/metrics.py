@@ -28,6 +28,10 @@ samples are equally spaced, so this is the time average.
   4 cm).
 * :func:`overshoot` (%): ``100 * max(0, max over t >= t_step of sign(final - initial) * (y - final)) /
   |final - initial|`` within the window.
+* :func:`undershoot` (%): ``100 * max(0, max over t >= t_step of sign(final - initial) * (y(t_step) - y)) /
+  |final - initial|`` within the window: how far the response goes the wrong way, against the step, from where it
+  was when the step came (not from the reference's initial value: a loop with a steady-state error before the step
+  has not moved against it).
 
 Metrics that catch a bad run (every run reports them; :func:`status_flags` turns them into the run's status):
 
@@ -47,11 +51,15 @@ Metrics that catch a bad run (every run reports them; :func:`status_flags` turns
   end of the window (``whole_periods``); gain ``|Y1| / |R1|``, phase ``arg(Y1 / R1)`` in degrees (negative: lag).
   ``mse_<quantity>_whole_periods``: the MSE over the same samples, so that a 0.5 Hz run is not weighed on 2.5
   periods.
+* ``undershoot_percent`` (:func:`undershoot`, step references): a step answered by a move against it.  The
+  actuator's path from valve command to force (valve, line, chamber, piston on its environment) has no
+  right-half-plane zero: it delays and lags, but a step of the command never moves the force the wrong way first.
+  A response that does was driven there by its controller (a reversed command), not by the plant.
 * ``reference_span``: the reference's range over the window (``max - min``; a step: ``|final - initial|``, a sine:
   ``2 amplitude``), the scale the oscillation is judged against.
 
 :func:`status_flags` with :class:`FlagThresholds` (the reasons for each limit are there) says which of
-``saturation``, ``oscillation``, ``amplification`` a run shows; a run with any of them has status ``flagged``
+``saturation``, ``oscillation``, ``amplification``, ``undershoot`` a run shows; a run with any of them has status ``flagged``
 instead of ``ok`` (:mod:`cosim.run`).
 """
 
@@ -73,6 +81,7 @@ __all__ = [
     "mse_chamber_pressure_estimate",
     "settling_time",
     "overshoot",
+    "undershoot",
     "saturation_fraction",
     "oscillation",
     "tracking_response",
@@ -175,16 +184,29 @@ def settling_time(t, y, t_step: float, initial: float, final: float, band: float
     return t_in - t_step
 
 
-def overshoot(t, y, t_step: float, initial: float, final: float, t_end: float | None = None) -> float:
-    """Percent overshoot of ``y`` beyond ``final`` in the direction of the step, 0 if none."""
+def _excursion(t, y, t_step: float, initial: float, final: float, t_end: float | None, what: str, against: bool
+               ) -> float:
+    """Percent of the step's height by which ``y`` (from ``t_step`` to ``t_end``) goes beyond ``final`` in the
+    step's direction, or (``against``) beyond its value at ``t_step`` against it; 0 if never, NaN without samples."""
     step = final - initial
     if step == 0:
-        raise ValueError("overshoot: the step has zero height (initial == final)")
-    tt, yy = _step_range(t, y, t_step, t_end)
-    if tt.size == 0:
+        raise ValueError(f"{what}: the step has zero height (initial == final)")
+    yy = _step_range(t, y, t_step, t_end)[1]
+    if yy.size == 0:
         return math.nan
-    beyond = np.max(np.sign(step) * (yy - final))
+    beyond = np.max(np.sign(step) * ((yy[0] - yy) if against else (yy - final)))
     return float(100.0 * max(0.0, beyond) / abs(step))
+
+
+def overshoot(t, y, t_step: float, initial: float, final: float, t_end: float | None = None) -> float:
+    """Percent overshoot of ``y`` beyond ``final`` in the direction of the step, 0 if none."""
+    return _excursion(t, y, t_step, initial, final, t_end, "overshoot", against=False)
+
+
+def undershoot(t, y, t_step: float, initial: float, final: float, t_end: float | None = None) -> float:
+    """Percent excursion of ``y`` against the direction of the step from its value at ``t_step`` (the first sample
+    at or after it), relative to the step's height ``|final - initial|``; 0 if none."""
+    return _excursion(t, y, t_step, initial, final, t_end, "undershoot", against=True)
 
 
 def saturation_fraction(u, low: float, high: float, level: float = 0.99) -> float:
@@ -284,19 +306,26 @@ class FlagThresholds:
             steady tracking).
         tracking_gain: a sine tracked with more than this amplitude ratio (1.1: the study's acceptance band of
             issue 8 is 0.9-1.1; beyond it the loop amplifies the reference, as the 1.4-2x runs of issue 8 did).
+        undershoot_percent: a step answered by a move against it of more than this percentage of the step (2: the
+            band of the settling time, within which the response counts as at a value; beyond it, on the far side
+            of where it was when the step came, it has left that value in the wrong direction, which the plant
+            alone never does).
     """
 
     saturation_fraction: float = 0.05
     oscillation_amplitude: float = 0.02
     tracking_gain: float = 1.1
+    undershoot_percent: float = 2.0
 
 
 def status_flags(metrics: Mapping[str, Any], thresholds: FlagThresholds = FlagThresholds()
                  ) -> list[tuple[str, str]]:
-    """[(flag, reason)] of a run's metrics (``saturation``, ``oscillation``, ``amplification``); empty: ok.
+    """[(flag, reason)] of a run's metrics (``saturation``, ``oscillation``, ``amplification``, ``undershoot``);
+    empty: ok.
 
     Reads ``saturation_fraction``, ``oscillation_amplitude`` / ``reference_span`` /
-    ``oscillation_frequency_hz`` and ``tracking_gain``; a metric that is None (not applicable) raises no flag."""
+    ``oscillation_frequency_hz``, ``tracking_gain`` and ``undershoot_percent``; a metric that is None (not
+    applicable) raises no flag."""
     def value(name):
         v = metrics.get(name)
         return v if isinstance(v, (int, float)) and math.isfinite(v) else None
@@ -316,6 +345,11 @@ def status_flags(metrics: Mapping[str, Any], thresholds: FlagThresholds = FlagTh
     if gain is not None and gain > thresholds.tracking_gain:
         flags.append(("amplification", f"the output tracks the reference with amplitude ratio {gain:.3g} at the "
                                        f"reference frequency (limit {thresholds.tracking_gain:g})"))
+    under = value("undershoot_percent")
+    if under is not None and under > thresholds.undershoot_percent:
+        flags.append(("undershoot", f"the output goes against the step, {under:.3g} % of the step beyond where it "
+                                    f"was when the step came (limit {thresholds.undershoot_percent:g} %): the "
+                                    f"controller reversed the command"))
     return flags
 
 
@@ -485,14 +519,15 @@ def evaluate(df, window: Sequence[float] | None, reference: Mapping[str, Any] | 
     unit["max_excursion"] = units.get(signals.position, "m") if signals.position else ""
     if x_rest is not None and signals.position in has and m.any():
         out["max_excursion"] = float(np.max(np.abs(df[signals.position].to_numpy(float)[m] - x_rest)))
-    out["settling_time"] = out["overshoot_percent"] = nan
-    unit["settling_time"], unit["overshoot_percent"] = "s", "%"
+    out["settling_time"] = out["overshoot_percent"] = out["undershoot_percent"] = nan
+    unit["settling_time"], unit["overshoot_percent"], unit["undershoot_percent"] = "s", "%", "%"
     if reference is not None and reference.get("type") == "step" and signals.tracked in has \
             and reference["final"] != reference["initial"]:
         t_end = window[1] if window is not None else None
         args = (t, df[signals.tracked], reference["time"], reference["initial"], reference["final"])
         out["settling_time"] = settling_time(*args, t_end=t_end)
         out["overshoot_percent"] = overshoot(*args, t_end=t_end)
+        out["undershoot_percent"] = undershoot(*args, t_end=t_end)
     bad, bad_units = _bad_run_metrics(t, df, window, reference, signals, has)
     out.update(bad)
     unit.update(bad_units)

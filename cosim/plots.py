@@ -88,7 +88,8 @@ def plot_tracking(df, path, signals: TraceSignals, title: str = "", metrics: Map
                 f"MSE_V = {_fmt(metrics.get('mse_virtual'), f' {u}²')}")
         if metrics.get("overshoot_percent") is not None or metrics.get("settling_time") is not None:
             sub += (f", settling {_fmt(metrics.get('settling_time'), ' s')}, "
-                    f"overshoot {_fmt(metrics.get('overshoot_percent'), ' %')}")
+                    f"overshoot {_fmt(metrics.get('overshoot_percent'), ' %')}, "
+                    f"undershoot {_fmt(metrics.get('undershoot_percent'), ' %')}")
     _tracking_axes(axes[0, 0], df, signals, window, sub)
     axes[0, 0].set_xlabel("")
     ax = axes[1, 0]
@@ -211,7 +212,8 @@ def plot_comparison(panels: Sequence[Sequence[tuple[str, Any, Mapping[str, Any] 
                     title += f", MSE_V = {_fmt(met.get('mse_virtual'), f' {u}²')}"
                 if met.get("settling_time") is not None or met.get("overshoot_percent") is not None:
                     title += (f", t_s = {_fmt(met.get('settling_time'), ' s')}, "
-                              f"OS = {_fmt(met.get('overshoot_percent'), ' %')}")
+                              f"OS = {_fmt(met.get('overshoot_percent'), ' %')}, "
+                              f"US = {_fmt(met.get('undershoot_percent'), ' %')}")
             _tracking_axes(ax, df, signals, window, title, virtual=False)
         # same force scale across a row, so the controllers compare at a glance
         ys = [axes[i, j].get_ylim() for j in range(len(row)) if row[j] is not None]

@@ -31,6 +31,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from .metrics import FlagThresholds
 from .report_html import Report, Section, Verdict, write_report
 from .result_dir import ResultDir
 from .schema import REPO
@@ -445,6 +446,8 @@ def targets_table(table: pd.DataFrame, lengths=LENGTHS) -> pd.DataFrame:
             rows.append({
                 "controller": kind, "line length (m)": L,
                 "step overshoot (%) [<= 20]": float(step["overshoot_percent"]),
+                f"step undershoot (%) [<= {FlagThresholds().undershoot_percent:g}]":
+                    float(step["undershoot_percent"]),
                 "2 % settling (s) [<= 0.6]": float(step["settling_time"]),
                 "flags (step; 2 Hz)": f"{_flags(step)}; {_flags(sine)}",
                 "2 Hz amplitude ratio [0.9-1.1]": float(sine["tracking_gain"]),
@@ -504,6 +507,7 @@ def _shaping_table(df: pd.DataFrame) -> pd.DataFrame:
     for (name, kind), d in df.groupby(["variant", "kind"], sort=False):
         st, sn = d[d["reference"] == "step"].iloc[0], d[d["reference"] == "2 Hz"].iloc[0]
         rows.append({"option": name, "controller": kind, "step overshoot (%)": float(st["overshoot_percent"]),
+                     "step undershoot (%)": float(st["undershoot_percent"]),
                      "2 % settling (s)": float(st["settling_time"]), "step MSE_F (N^2)": float(st["mse_force"]),
                      "2 Hz amplitude ratio": float(sn["tracking_gain"]),
                      "2 Hz MSE_F (N^2)": float(sn["mse_force_whole_periods"])})

@@ -18,7 +18,8 @@ result is restored, a half-written table).
 
 A case is keyed by :func:`case_key`: a hash of its resolved scenario (name and description aside), the plant FMU's
 GUID and the digest of its binaries (a rebuilt model with the same interface keeps its GUID), the digest of the
-shipped controllers' code (compiled libraries and Python), and the content of a CSV reference.  The key is what makes a rerun skip finished cases.
+code that computes a case's numbers (the controllers' compiled libraries and Python, and the master's Python in
+cosim/: its loop, sensors and metrics), and the content of a CSV reference.  The key is what makes a rerun skip finished cases.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ _FIXED_COLUMNS = ("status", "flags", "wall_time_s", "error")
 _TRAILING_COLUMNS = ("fmu_guid", "project_version", "key")
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=512)
 def _file_digest(path: str, mtime: float, size: int, members: str = "") -> str:
     h = hashlib.sha256()
     if members:
@@ -74,10 +75,12 @@ def _digest(path: str | os.PathLike, members: str = "") -> str:
 _REPO = Path(__file__).resolve().parents[1]
 
 
-def _controller_code_digest() -> str:
-    """Digest of the shipped controllers' code: the compiled libraries (fmus/build/lib*.so) and the Python of
-    controllers/, so that a rebuilt or edited controller reruns its cases instead of reusing stale results."""
-    files = sorted((_REPO / "fmus" / "build").glob("lib*.so")) + sorted((_REPO / "controllers").rglob("*.py"))
+def _code_digest() -> str:
+    """Digest of the code behind a case's numbers: the controllers' compiled libraries (fmus/build/lib*.so), the
+    Python of controllers/ and of cosim/ (the loop, the sensors, the metrics), so that a rebuilt or edited controller
+    or a changed metric reruns its cases instead of reusing stale results."""
+    files = sorted((_REPO / "fmus" / "build").glob("lib*.so")) + sorted((_REPO / "controllers").rglob("*.py")) \
+        + sorted((_REPO / "cosim").rglob("*.py"))
     h = hashlib.sha256()
     for f in files:
         h.update(str(f.relative_to(_REPO)).encode())
@@ -91,7 +94,7 @@ def case_key(sc: Scenario, guid: str) -> str:
     resolved.pop("name", None)
     resolved.pop("description", None)
     content = {"scenario": resolved, "fmu_guid": guid, "fmu_binaries": _digest(sc.plant_fmu, "binaries/"),
-               "controller_code": _controller_code_digest()}
+               "code": _code_digest()}
     if sc.reference and sc.reference["type"] == "csv":
         content["reference_file"] = _digest(sc.reference["path"])
     text = json.dumps(content, sort_keys=True, default=str)

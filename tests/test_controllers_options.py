@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 from cosim.blocks import Sine
+from cosim.reference import Reference
+from cosim.run import run_scenario
+from cosim.scenario import REPO, load_scenario
 from controllers import native_lib
 from controllers.mss import MultipleSurfaceController
-from controllers.preview import with_preview
 from controllers.smc import StandardSMC
 
 T = 1e-3
@@ -82,15 +84,28 @@ def test_preview_feeds_forward_the_reference_ahead_and_errors_use_it_delayed(cls
     # second-order phase error at 2 Hz (|H| = 1/(1 + (f/f_p)^2) = 0.96, phase 2 atan(f/f_p) - 2 w/w_p ~ 0.2 deg)
     late = slice(300, None)
     assert np.max(np.abs(d["F_D"][late] - ref(t[late]))) < 0.05 * 15 + 0.1
-    # without a preview the input is not declared, and the wrapper serves it from a reference block
+    # without a preview the input is not declared; with it, the loop's reference block serves it
     assert "F_ref_preview" not in make(cls).input_names
-    sine = Sine(amplitude=15.0, frequency_hz=2.0, offset=5.0)
-    wrapped = with_preview(ctrl, sine)
-    assert "F_ref_preview" not in wrapped.input_names
-    wrapped.reset()
+    ref = Reference(Sine(amplitude=15.0, frequency_hz=2.0, offset=5.0), "F_ref", "N", preview_s=horizon)
+    assert [p.name for p in ref.outputs] == ["F_ref", "F_ref_preview"]
+    ctrl.reset()
     for k in range(800):
-        wrapped.step(k * T, dict(AT_REST, F_ref=sine.value(k * T)))
+        ctrl.step(k * T, dict(AT_REST, **ref.step(k * T, {})))
     assert ctrl.get("dF_D") == pytest.approx(d["dF_D"][-1], rel=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["smc", "mss"])
+def test_a_scenario_with_preview_s_gets_the_reference_ahead(kind):
+    """controller.gains.preview_s in a scenario: the loop wires F_ref_preview = F_ref(t + preview_s)."""
+    horizon = 0.03
+    sc = load_scenario(REPO / "scenarios" / f"turkseven_{kind}.toml",
+                       ["duration=0.3", "window=[0.1, 0.3]", f"controller.gains.preview_s={horizon}"])
+    r = run_scenario(sc, None, plots=False)
+    assert r.ok, r.error
+    t = r.trace.index.to_numpy()
+    expected = 5 + 15 * np.sin(2 * np.pi * 1.0 * (t + horizon))
+    np.testing.assert_allclose(r.trace["ref.F_ref_preview"].to_numpy(), expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.trace["ref.F_ref"].to_numpy(), 5 + 15 * np.sin(2 * np.pi * t), rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("cls", CLASSES)

@@ -74,8 +74,34 @@ def test_status_flags_against_each_threshold():
     assert [f for f, _ in status_flags({**ok, "tracking_gain": 1.11})] == ["amplification"]
     reason = status_flags({**ok, "oscillation_amplitude": 3.0})[0][1]
     assert "3" in reason and "20 Hz" in reason and "10.0 %" in reason
+    assert status_flags({**ok, "undershoot_percent": 2.0}) == []
+    assert [f for f, _ in status_flags({**ok, "undershoot_percent": 2.01})] == ["undershoot"]
     # metrics that do not apply (None) raise no flag
-    assert status_flags({"saturation_fraction": None, "tracking_gain": None, "oscillation_amplitude": None}) == []
+    assert status_flags({"saturation_fraction": None, "tracking_gain": None, "oscillation_amplitude": None,
+                         "undershoot_percent": None}) == []
+
+
+def test_undershoot_of_a_right_half_plane_zero_and_of_a_lag():
+    """(1 - T s)/(1 + tau s) answers a unit step with 1 - (1 + T/tau) e^(-t/tau): it jumps to -T/tau and recovers;
+    sampled at h after the step its lowest sample is the first, an undershoot of 100 ((1 + T/tau) e^(-h/tau) - 1) %
+    (27.4 % for T/tau = 0.3, h/tau = 0.02).  The lag 1/(1 + tau s) alone never goes against the step (0 %)."""
+    tau, T, t_step = 0.05, 0.015, 0.5
+    t = np.arange(0, 1.5 + H / 2, H)
+    s = np.clip(t - t_step, 0, None)
+    nmp = np.where(t <= t_step + 1e-12, 0.0, 1 - (1 + T / tau) * np.exp(-s / tau))  # the sample at t_step: before
+    lag = np.where(t <= t_step + 1e-12, 0.0, 1 - np.exp(-s / tau))
+    expected = 100 * ((1 + T / tau) * math.exp(-H / tau) - 1)
+    assert metrics.undershoot(t, 5 + 15 * nmp, t_step, 5.0, 20.0) == pytest.approx(expected, rel=1e-9)
+    assert metrics.undershoot(t, 20 - 15 * nmp, t_step, 20.0, 5.0) == pytest.approx(expected, rel=1e-9)
+    assert metrics.undershoot(t, 5 + 15 * lag, t_step, 5.0, 20.0) == 0.0
+    # before the step does not count, nor a steady-state error at the step: the excursion is from y(t_step)
+    assert metrics.undershoot(t, np.where(t < 0.2, 0.0, 5 + 15 * lag), t_step, 5.0, 20.0) == 0.0
+    assert metrics.undershoot(t, 3 + 15 * lag, t_step, 5.0, 20.0) == 0.0
+    assert metrics.undershoot(t, 3 + 15 * nmp, t_step, 5.0, 20.0) == pytest.approx(expected, rel=1e-9)
+    # an empty range is NaN; a zero step is refused
+    assert math.isnan(metrics.undershoot(t, lag, 2.0, 0.0, 1.0))
+    with pytest.raises(ValueError, match="zero height"):
+        metrics.undershoot(t, lag, t_step, 1.0, 1.0)
 
 
 def test_the_metrics_come_from_the_contract_roles_not_from_names():
@@ -99,6 +125,7 @@ def test_the_metrics_come_from_the_contract_roles_not_from_names():
 
 
 SHORT = ["duration=4.0", "window=[2.0, 4.0]"]
+STEP = ['reference={type = "step", initial = 5.0, final = 20.0, time = 2.0}']
 
 
 def _run(kind: str, overrides):
@@ -113,6 +140,12 @@ def _run(kind: str, overrides):
     ("mss", ["controller.gains.kp1=25.0"], ["oscillation"]),
     # the MSS on a 2 m line at 2 Hz amplifies the reference (ratio ~1.3, issue 8)
     ("mss", ["line_length=2.0", "reference.frequency_hz=2.0"], ["amplification"]),
+    # the demo's 5 -> 20 N step on 10 m: the SMC's feed-forward extrapolated 26 ms ahead (prediction_s, the tuning
+    # rule's) swings negative after the step's pulse; the valve saturates on the pulse, not on the swing, so the
+    # command reverses and the force dips to about -6 N before it rises
+    ("smc", STEP, ["undershoot"]),
+    # the same loop without the extrapolation goes straight up (it overshoots instead, not a flag)
+    ("smc", [*STEP, "controller.gains.prediction_s=0.0"], []),
     # the Turkseven runs as shipped (10 m, 1 Hz), both controllers: none of it
     ("smc", [], []),
     ("mss", [], []),

@@ -344,15 +344,19 @@ def test_dask_a_hanging_case_times_out_its_worker_is_restarted_and_the_others_fi
     assert set(df.loc[~hung, "status"]) <= {"ok", "flagged"}, df[["env_stiffness", "status", "error"]].to_dict()
 
 
-def test_the_case_key_changes_with_the_controllers_code(tmp_path, monkeypatch):
-    """A rebuilt controller library or an edited controller module reruns its cases (the key holds their digest)."""
+def test_the_case_key_changes_with_the_code_behind_the_numbers(tmp_path, monkeypatch):
+    """A rebuilt controller library, an edited controller module or an edited metric reruns its cases (the key
+    holds their digest)."""
     import cosim.sweep_results as results
 
     (tmp_path / "fmus" / "build").mkdir(parents=True)
     (tmp_path / "controllers").mkdir()
+    (tmp_path / "cosim").mkdir()
     lib, module = tmp_path / "fmus" / "build" / "libcontrollers.so", tmp_path / "controllers" / "smc.py"
+    metric = tmp_path / "cosim" / "metrics.py"
     lib.write_bytes(b"one")
     module.write_text("x = 1\n")
+    metric.write_text("y = 1\n")
     monkeypatch.setattr(results, "_REPO", tmp_path)
     sc = load_scenario(REPO / "scenarios" / "turkseven_mss.toml")
     keys = [results.case_key(sc, "guid")]
@@ -360,5 +364,7 @@ def test_the_case_key_changes_with_the_controllers_code(tmp_path, monkeypatch):
     keys.append(results.case_key(sc, "guid"))
     module.write_text("x = 22\n")
     keys.append(results.case_key(sc, "guid"))
-    assert len(set(keys)) == 3
+    metric.write_text("y = 22\n")
+    keys.append(results.case_key(sc, "guid"))
+    assert len(set(keys)) == 4
     assert results.case_key(sc, "guid") == keys[-1]  # and stays put while nothing changes
