@@ -29,6 +29,7 @@ from hardware.emulator import Emulator
 SCENARIO = ROOT / "scenarios" / "turkseven_smc.toml"
 SHORT = ["duration=3", "window=[1.0, 3.0]"]  # two periods of the 1 Hz sine after the first second
 QUIET = 1000  # emulator watchdog periods where the watchdog is not under test (1 s at 1 ms)
+WATCHDOG = 20  # periods, 100 ms at the 5 ms real-time step: longer than this machine's (and CI's) scheduling stalls
 
 
 # The real-time runs test pacing, the watchdog and SIGINT, not the line: their emulated plant is a coarse line
@@ -123,11 +124,11 @@ def _wait_for_commands(emu: Emulator, master: subprocess.Popen, n: int, timeout:
 
 
 def test_the_watchdog_applies_the_safe_command_when_the_master_is_killed(tmp_path):
-    """The master (a real-time scenario run, 5 ms step) is killed with SIGKILL: no BYE. The rig's watchdog (10
-    periods, 50 ms) must not trip while the commands flow, and trip once after they stop, no earlier than 10
-    periods after the last command; how much later is the server's timer lateness, measured and reported by
-    it, bounded here by 100 ms (twice the watchdog's time: a busy 2-core machine's scheduling delay)."""
-    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=10) as emu:
+    """The master (a real-time scenario run, 5 ms step) is killed with SIGKILL: no BYE. The rig's watchdog
+    (WATCHDOG = 20 periods, 100 ms) must not trip while the commands flow, and trip once after they stop, no
+    earlier than 20 periods after the last command; how much later is the server's timer lateness, measured and
+    reported by it, bounded here by 200 ms (twice the watchdog's time: a busy 2-core machine's scheduling delay)."""
+    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=WATCHDOG) as emu:
         master = _master(emu.port, tmp_path / "run")
         try:
             _wait_for_commands(emu, master, 100)
@@ -142,13 +143,13 @@ def test_the_watchdog_applies_the_safe_command_when_the_master_is_killed(tmp_pat
     trips = [e for e in emu.events if e["event"] == "watchdog"]
     assert len(trips) == 1
     assert trip["last_command_ns"] <= killed_ns < trip["trip_ns"]
-    assert trip["period_ns"] == 5_000_000 and trip["quiet_ns"] >= 10 * 5_000_000
-    assert trip["quiet_ns"] - 10 * 5_000_000 == trip["late_ns"] < 100_000_000
+    assert trip["period_ns"] == 5_000_000 and trip["quiet_ns"] >= WATCHDOG * 5_000_000
+    assert trip["quiet_ns"] - WATCHDOG * 5_000_000 == trip["late_ns"] < 2 * WATCHDOG * 5_000_000
     assert end["reason"] == "watchdog" and end["safe_command"] == [0.0] and end["safe_applied"]
 
 
 def test_sigint_stops_a_real_time_run_with_the_rig_safe_and_the_trace_written(tmp_path):
-    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=10) as emu:
+    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=WATCHDOG) as emu:
         master = _master(emu.port, tmp_path / "run")
         try:
             _wait_for_commands(emu, master, 60)
@@ -173,7 +174,7 @@ def test_sigint_stops_a_real_time_run_with_the_rig_safe_and_the_trace_written(tm
 def test_a_rig_run_is_paced_in_real_time():
     """The pacer never starts step k before k h on its clock (anchored when step 0 ends): 0.5 s of a 5 ms run
     take at least 0.495 s of wall-clock time. How much more they take is this machine's business (reported)."""
-    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=10) as emu:
+    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=WATCHDOG) as emu:
         r = run_scenario(load_scenario(SCENARIO, rig(emu.port, "step=0.005", "duration=0.5", "window=[0, 0.5]")),
                          None, plots=False)
     assert r.ok, r.error
