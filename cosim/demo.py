@@ -66,13 +66,14 @@ def format_metrics(summary: Mapping[str, Any]) -> str:
     w = summary.get("window") or [None, None]
     lines = [f"{summary.get('scenario')}: {str(summary.get('controller')).upper()} on the {summary.get('plant')}, "
              f"status {summary.get('status')}, window [{_f(w[0], 'g')}, {_f(w[1], 'g')}] s"]
+    lines += [f"  flagged: {reason}" for reason in summary.get("flag_reasons") or []]
     tracking = next((k for k in m if k.startswith("mse_") and f"rms_{k[4:]}_error" in m), None)
     if tracking:
         q = tracking[4:]
         u = units.get(f"rms_{q}_error", "")
         lines.append(f"  MSE_{q[0].upper()} = {_f(m.get(tracking))} {u}^2   (RMS {_f(m.get(f'rms_{q}_error'))} {u}, "
                      f"max |e| {_f(m.get(f'max_abs_{q}_error'))} {u})")
-    if m.get("mse_virtual") is not None or tracking:
+    if m.get("mse_virtual") is not None:  # a cascaded controller's inner input (MSS); none for the SMC
         lines.append(f"  MSE_V = {_f(m.get('mse_virtual'))} {units.get('mse_virtual', '').rstrip('2')}^2")
     for k in m:
         if k.startswith("stiffness_"):

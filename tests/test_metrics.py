@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from cosim import metrics
+from cosim.demo import format_metrics
 from cosim.metrics import (FlagThresholds, oscillation, saturation_fraction, status_flags, tracking_response,
                            whole_period_mask)
 from cosim.run import run_scenario
@@ -155,3 +156,5 @@ def test_closed_loop_runs_are_flagged_for_what_they_show(kind, overrides, flags)
     assert [f for f, _ in status_flags(r.metrics)] == flags, r.metrics
     assert r.status == ("flagged" if flags else "ok") and r.summary["flags"] == flags
     assert len(r.summary["flag_reasons"]) == len(flags)
+    printed = format_metrics(r.summary)  # what `python -m cosim run` prints
+    assert all(f"flagged: {reason}" in printed for reason in r.summary["flag_reasons"])
