@@ -121,7 +121,7 @@ def test_controllers_package_layering():
     allowed = {  # module -> the controllers modules it may import
         "clib": set(), "valve_table": {"clib"}, "common": {"clib", "valve_table"},
         "native_lib": {"common"}, "estimators": {"common", "native_lib"}, "tuning": {"common", "valve_table"},
-        "smc": {"tuning", "native_lib"}, "mss": {"tuning", "native_lib"}, "preview": {"native_lib"},
+        "smc": {"tuning", "native_lib"}, "mss": {"tuning", "native_lib"},
     }
     files = sorted((ROOT / "controllers").glob("*.py"))
     assert {f.stem for f in files} - {"__init__"} == set(allowed)
