@@ -1,18 +1,30 @@
-"""Check an FMU's shared library before it is loaded: present, an ELF file for this machine, not truncated.
+"""Check an FMU's shared library before it is loaded: present, an ELF file for this machine, not truncated, and
+loadable without killing the process.
 
 A truncated shared library is mapped by ``dlopen`` and the process dies of SIGBUS when the loader touches the
 missing pages, with no message.  Every segment the loader maps and the section table lie inside the file in an
 intact library, so comparing their extents with the file size finds a truncation before ``dlopen`` does.
-Non-ELF platforms (Windows, macOS) are not checked here.
+A library corrupted inside (intact size, damaged relocations or code) passes that check and can still abort the
+dynamic loader (an assertion in ld.so) or crash the constructor; :func:`probe_load` loads it once in a
+subprocess first, so a library that kills its loader is reported, not fatal.  The probe's verdict is kept per
+content digest, so a sweep's workers and repeated runs pay for it once per binary.
+Non-ELF platforms (Windows, macOS) are checked for existence only.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import platform
+import signal
 import struct
+import subprocess
+import sys
 
-__all__ = ["BinaryError", "check_shared_library"]
+__all__ = ["BinaryError", "check_shared_library", "probe_load"]
+
+PROBE_TIMEOUT_S = 60.0
+"""A probe that has not loaded the library in this time is reported as hanging (a constructor that blocks)."""
 
 _ELF_MACHINES = {"x86_64": 62, "amd64": 62, "aarch64": 183, "arm64": 183, "i386": 3, "i686": 3, "armv7l": 40,
                  "riscv64": 243, "ppc64le": 21, "s390x": 22}
@@ -75,3 +87,38 @@ def check_shared_library(path: str | os.PathLike) -> None:
             p_offset, p_filesz = (fields[2], fields[5]) if ei_class == 2 else (fields[1], fields[4])
             if p_filesz:
                 within(f"segment {i}", p_offset, p_filesz)
+
+
+_VERDICTS: dict[str, str] = {}
+"""probe_load's verdict per SHA-256 of a library's bytes: '' (it loads) or why not."""
+
+
+def probe_load(path: str | os.PathLike) -> None:
+    """Raise BinaryError when loading ``path`` (``dlopen`` through ctypes) in a subprocess fails, crashes or hangs."""
+    path = os.fspath(path)
+    with open(path, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()
+    if digest not in _VERDICTS:
+        _VERDICTS[digest] = _probe(path)
+    if _VERDICTS[digest]:
+        raise BinaryError(_VERDICTS[digest])
+
+
+def _probe(path: str) -> str:
+    """'' when the library loads in a fresh process, else why not (a predicate that follows its name)."""
+    code = "import ctypes, sys; ctypes.CDLL(sys.argv[1])"
+    try:
+        p = subprocess.run([sys.executable, "-c", code, path], capture_output=True, text=True,
+                           timeout=PROBE_TIMEOUT_S, errors="replace")
+    except subprocess.TimeoutExpired:
+        return f"does not load: loading it did not finish within {PROBE_TIMEOUT_S:g} s"
+    if p.returncode == 0:
+        return ""
+    said = next((line.strip() for line in reversed(p.stderr.splitlines()) if line.strip()), "no message")
+    if p.returncode < 0:
+        try:
+            name = signal.Signals(-p.returncode).name
+        except ValueError:
+            name = f"signal {-p.returncode}"
+        return f"does not load: loading it killed the loading process ({name}; {said})"
+    return f"does not load: {said}"

@@ -33,7 +33,7 @@ from typing import Callable, Mapping, Sequence
 import fmpy
 from fmpy.fmi1 import FMICallException
 
-from .binary_check import BinaryError, check_shared_library
+from .binary_check import BinaryError, check_shared_library, probe_load
 from .blocks import Block, Port
 from .extraction import Extraction
 from .fmi_backends import StepRefused, backend_class
@@ -206,6 +206,7 @@ class FMUBlock(Block):
                                               f"{', '.join(have) if have else 'none'})")
         try:
             check_shared_library(library)
+            probe_load(library)
         except BinaryError as e:
             raise FMULoadError(self.fmu_path, f"{rel} {e} (rebuild or replace the FMU)") from None
         try:

@@ -2,7 +2,10 @@
 
 ``with ResultDir(DIR) as rd:`` (:meth:`ResultDir.open`)
 
-1. checks the path before anything runs (:func:`check_output_path`): not empty, not a file, not under a file;
+1. checks the path before anything runs (:func:`check_output_path`): not empty, not the filesystem root, not a
+   file, not under a file; a symbolic link or ``..`` is resolved first, so the run writes where it points;
+   an existing ``DIR`` must be empty or hold a previous result and nothing else (:func:`check_replaceable`: a
+   result is replaced whole, so files of the user's in ``DIR`` are refused, never deleted);
 2. creates the parent and ``DIR`` itself (empty) if needed -- an existing ``DIR`` must be on its parent's
    filesystem (a mount point cannot be swapped by a rename) -- and locks ``DIR`` (``flock`` on the directory,
    held until the block ends; the kernel drops it when the process dies).  A second run into the same ``DIR``
@@ -13,12 +16,14 @@
 4. creates the staging directory ``rd.staging`` (in the same parent, so the final rename cannot cross
    filesystems) -- a read-only or full filesystem fails here, before the simulation, as :class:`OutputError`.
 
-The caller writes every file into ``rd.staging`` and calls :meth:`ResultDir.commit`, which swaps the staging
+The caller writes every file into ``rd.staging`` and calls :meth:`ResultDir.commit`, which lists them in
+``RESULT_MARKER`` (how the next run knows the directory holds a result and which entries are its) and swaps the staging
 directory with ``DIR`` (or another target, e.g. ``DIR.failed``) in **one** ``renameat2(RENAME_EXCHANGE)``
 (Linux; elsewhere, or where the filesystem refuses it: two renames, a crash between them parks the previous
 result as ``.DIR.*.old``, restored by step 3) and then deletes the old contents.  A process killed at any
 moment leaves ``DIR`` holding either the complete previous result or the complete new one, never a mix.  Leaving
-the block without a commit removes the staging directory (and ``DIR`` when it was created empty by this run).
+the block without a commit removes the staging directory (and ``DIR`` and the parents this run created, when
+they are still empty).
 """
 
 from __future__ import annotations
@@ -36,7 +41,11 @@ try:
 except ImportError:  # not POSIX: no locking
     fcntl = None
 
-__all__ = ["OutputError", "OutputBusy", "check_output_path", "ResultDir", "swap_in"]
+__all__ = ["OutputError", "OutputBusy", "RESULT_MARKER", "check_output_path", "check_replaceable", "is_result",
+           "ResultDir", "swap_in"]
+
+RESULT_MARKER = ".cosim-result"
+"""The file in every committed result directory that lists the result's entries, one name per line."""
 
 
 class OutputError(ValueError):
@@ -48,11 +57,13 @@ class OutputBusy(OutputError):
 
 
 def check_output_path(path: str | os.PathLike, what: str = "--out") -> Path:
-    """``path`` as a Path; OutputError when it is empty, a file, or lies under a file."""
+    """``path`` as a Path; OutputError when it is empty, the filesystem root, a file, or lies under a file."""
     text = os.fspath(path)
     if not str(text).strip():
         raise OutputError(f"{what}: empty path; give the directory to write the results into")
     p = Path(text)
+    if not Path(os.path.realpath(p)).name:
+        raise OutputError(f"{what} {p}: is the filesystem root; give a directory to write the results into")
     if p.exists() and not p.is_dir():
         raise OutputError(f"{what} {p}: is a file, not a directory")
     for parent in p.absolute().parents:
@@ -61,6 +72,40 @@ def check_output_path(path: str | os.PathLike, what: str = "--out") -> Path:
                 raise OutputError(f"{what} {p}: {parent} is a file, not a directory")
             break
     return p
+
+
+def _result_entries(path: Path) -> set[str] | None:
+    """The entries a committed result in ``path`` lists in its RESULT_MARKER; None without one."""
+    try:
+        return set((path / RESULT_MARKER).read_text(encoding="utf-8").splitlines()) | {RESULT_MARKER}
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def is_result(path: str | os.PathLike) -> bool:
+    """``path`` is a directory that holds a committed result (its RESULT_MARKER), whatever else it holds."""
+    return Path(path).is_dir() and _result_entries(Path(path)) is not None
+
+
+def check_replaceable(path: str | os.PathLike, what: str = "--out") -> None:
+    """OutputError unless ``path`` is missing, an empty directory, or a directory that holds a committed result and
+    nothing else: the entries of the user's that a replacement would delete are named, and nothing is deleted."""
+    p = Path(path)
+    if p.is_symlink() or (p.exists() and not p.is_dir()):
+        raise OutputError(f"{what} {p}: is a file, not a result directory; a run would replace it")
+    if not p.exists():
+        return
+    try:
+        entries = sorted(e.name for e in p.iterdir())
+    except OSError as e:
+        raise OutputError(f"{what} {p}: cannot be read: {e.strerror or e}") from None
+    ours = _result_entries(p) or set()
+    foreign = [e for e in entries if e not in ours]
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+        raise OutputError(f"{what} {p}: holds {len(foreign)} entr{'y' if len(foreign) == 1 else 'ies'} that no run "
+                          f"wrote ({shown}); a result replaces its whole directory, so give a new or empty "
+                          f"directory, or move them")
 
 
 def _remove(path: Path) -> None:
@@ -118,10 +163,10 @@ class ResultDir:
 
     def __init__(self, path: str | os.PathLike, what: str = "--out"):
         self.what = what
-        self.path = check_output_path(path, what)
+        self.path = Path(os.path.realpath(check_output_path(path, what)))  # a link's target; no "..", absolute
         self.staging: Path | None = None
         self._fd: int | None = None
-        self._created = False
+        self._created: list[Path] = []  # the directories this run created (DIR and missing parents), deepest first
 
     # -- names -----------------------------------------------------------------
     @property
@@ -147,10 +192,12 @@ class ResultDir:
     def open(self) -> "ResultDir":
         """Check, create, lock, clean up and stage (see the module docstring); OutputError when it cannot."""
         path = self.path.absolute()
+        missing = [d for d in (path, *path.parents) if not d.exists()]
         try:
             self._parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise self._fail(f"cannot create {self._parent}", e) from None
+        self._created = [d for d in missing if d != path]
         if not path.exists():
             for parked in reversed(self._leftovers("old")):  # a previous result parked by a killed commit
                 try:
@@ -160,7 +207,7 @@ class ResultDir:
                     continue
         try:
             path.mkdir()
-            self._created = True
+            self._created.insert(0, path)
         except FileExistsError:
             if path.stat().st_dev != self._parent.stat().st_dev:
                 raise self._fail("is a mount point (another filesystem than its parent); a result directory is "
@@ -170,6 +217,7 @@ class ResultDir:
             raise self._fail("cannot create the directory", e) from None
         try:
             self._lock(path)
+            check_replaceable(path, self.what)
             for stale in (*self._leftovers("tmp"), *self._leftovers("old")):
                 _remove(stale)
             try:
@@ -214,23 +262,25 @@ class ResultDir:
         if self.staging is None:
             raise RuntimeError("commit() without open(), or twice")
         target = Path(target) if target is not None else self.path
+        entries = sorted(e.name for e in self.staging.iterdir() if e.name != RESULT_MARKER)
+        (self.staging / RESULT_MARKER).write_text("".join(f"{e}\n" for e in entries), encoding="utf-8")
         aside = self.staging.with_name(self.staging.name[:-len(".tmp")] + ".old")
         swap_in(self.staging, target.absolute(), aside)
         self.staging = None
         return target
 
     def close(self) -> None:
-        """Remove an uncommitted staging directory, and the directory if this run created it and it is empty;
-        release the lock."""
+        """Remove an uncommitted staging directory, and the directories this run created (DIR, its missing
+        parents) that are still empty; release the lock."""
         if self.staging is not None:
             _remove(self.staging)
             self.staging = None
-        if self._created:
+        for d in self._created:  # deepest first
             try:
-                self.path.absolute().rmdir()  # only if still empty
+                d.rmdir()  # only if still empty
             except OSError:
-                pass
-            self._created = False
+                break
+        self._created = []
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None

@@ -52,7 +52,7 @@ from .loop import build_loop
 from .master import SimulationError
 from .observers import Progress, Recorder, TextProgressBar
 from .realtime import RealTimeObserver, StopOnSignal
-from .result_dir import ResultDir
+from .result_dir import ResultDir, check_replaceable, is_result
 from .rig import rig_counters, rig_summary
 from .scenario import Scenario
 from .signals import trace_signals
@@ -259,6 +259,10 @@ def run_scenario(sc: Scenario, out_dir: str | os.PathLike | None, *,
     """
     rd = ResultDir(out_dir).open() if out_dir is not None else None
     try:
+        failed_dir = rd.path.with_name(rd.path.name + FAILED_SUFFIX) if rd is not None else None
+        if failed_dir is not None:  # where a failure next to a kept result goes: not over the user's files
+            check_replaceable(failed_dir, f"{rd.what}'s {FAILED_SUFFIX} sibling (where a failure next to a kept "
+                                          f"result goes)")
         factory = controller_factory or functools.partial(make_controller, sc.plant_name)
         signals = trace_signals(sc.contract)
         wall0 = _time.perf_counter()
@@ -298,13 +302,12 @@ def run_scenario(sc: Scenario, out_dir: str | os.PathLike | None, *,
         result = RunResult(status, None, df, met, summary, error, err_time, plant=kept)
         if rd is not None:
             result.files = _write(rd.staging, sc, df, summary, gains, signals, plots=plots, trace=trace)
-            failed_dir = rd.path.with_name(rd.path.name + FAILED_SUFFIX)
             if status == "failed" and _holds_good_result(rd.path):
                 result.kept_previous = rd.path
                 result.out_dir = rd.commit(failed_dir)
             else:
                 result.out_dir = rd.commit()
-                if failed_dir.is_dir():  # a stale failure next to a newer result
+                if is_result(failed_dir):  # a stale failure next to a newer result
                     shutil.rmtree(failed_dir, ignore_errors=True)
         return result
     finally:

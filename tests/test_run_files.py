@@ -157,7 +157,10 @@ def _which_run(out: Path) -> set[str]:
         "scenario.toml": tomllib.loads((out / "scenario.toml").read_text())["reference"]["amplitude"],
         "trace.csv": round(float(read_csv(out / "trace.csv")["ref.F_ref"].abs().max())),
     }
-    assert sorted(os.listdir(out)) == sorted(amplitudes), os.listdir(out)
+    from cosim.result_dir import RESULT_MARKER
+
+    assert sorted(os.listdir(out)) == sorted([*amplitudes, RESULT_MARKER]), os.listdir(out)
+    assert (out / RESULT_MARKER).read_text().splitlines() == sorted(amplitudes)
     return {f"amplitude {a:g}" for a in amplitudes.values()}
 
 

@@ -17,6 +17,7 @@ import pytest
 from cosim.blocks import Block, Port
 from cosim.contracts import load_contract
 from cosim.master import read_csv
+from cosim.result_dir import RESULT_MARKER
 from cosim.signals import trace_signals
 from cosim import metrics as M
 
@@ -432,7 +433,8 @@ def test_run_writes_trace_metrics_and_plots(tmp_path):
     r = run_scenario(sc, out, controller_factory=standin, progress=False)
     assert r.ok and r.error is None and r.out_dir == out
     files = ["trace.csv", "scenario.toml", "force.png", "command.png", "pressures.png", "metrics.json"]
-    assert r.files == files and sorted(os.listdir(out)) == sorted(files)
+    assert r.files == files and sorted(os.listdir(out)) == sorted([*files, RESULT_MARKER])
+    assert (out / RESULT_MARKER).read_text().splitlines() == sorted(files)  # how the next run knows them
     assert [p for p in os.listdir(tmp_path) if p.startswith(".")] == []  # no temporary left over
     df = read_csv(out / "trace.csv")
     assert len(df) == 301 and df.index[-1] == pytest.approx(0.3)
@@ -518,7 +520,8 @@ def test_fmu_init_failure_clear_message_and_exit_1(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(cosim.run, "make_controller", registered_standin)
     out = tmp_path / "run"
     out.mkdir()
-    (out / "force.png").write_bytes(b"stale")  # from an earlier run
+    (out / "force.png").write_bytes(b"stale")  # from an earlier run, which listed it
+    (out / RESULT_MARKER).write_text("force.png\n")
     rc = main(["run", str(write(tmp_path, MINIMAL)), "--out", str(out), "--set", "x_initial=0.5"])
     assert rc == 1
     err = capsys.readouterr().err

@@ -195,7 +195,7 @@ def test_traces_and_plots_are_written_when_asked(tmp_path):
     path = write_sweep(tmp_path / "s.toml", '[grid]\nline_length = [3.0]\n')
     out = tmp_path / "out"
     (case,) = run_sweep(path, out, progress=False)["case"]
-    assert sorted(os.listdir(out / case)) == ["metrics.json", "scenario.toml"]
+    assert sorted(os.listdir(out / case)) == [".cosim-result", "metrics.json", "scenario.toml"]
     run_sweep(path, out, traces=True, progress=False)  # the earlier result lacks the trace: rerun
     assert "trace.csv" in os.listdir(out / case)
 
