@@ -118,11 +118,18 @@ def state2():
     fmu.free(c)
 
 
+STORED = 8 + 48 + 16 + 8 + 8 + 8  # byte offset of the header's `stored` (fmus/fmi/fmustate.c: magic, guid, api, size,
+# variables_size, nx; then stored, all uint64 little-endian on this machine)
+
+
 @pytest.mark.parametrize("damage, message", [
     (lambda d: d[:-1], "bytes but its header describes"),
     (lambda d: d[:100], "too few for an FMU state"),
     (lambda d: d[:2000] + bytes([d[2000] ^ 1]) + d[2001:], "the FMU state is corrupt (checksum)"),
     (lambda d: b"X" + d[1:], "not an FMU state of this FMU"),
+    # the header's count of stored states changed, the size kept: named as an inconsistent header, not a size
+    (lambda d: d[:STORED] + (int.from_bytes(d[STORED:STORED + 8], "little") + 1).to_bytes(8, "little")
+     + d[STORED + 8:], "the FMU state's header is inconsistent"),
 ])
 def test_damaged_bytes_are_refused(state2, damage, message):
     fmu, c, data = state2

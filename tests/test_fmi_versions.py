@@ -95,6 +95,12 @@ def test_fmi3_structural_parameter_is_set_only_in_configuration_mode():
     assert fmu.call("fmi3SetUInt64", c, vr, 1, (ctypes.c_uint64 * 1)(5), 1) == ERROR
     assert fmu.last_message() == ("fmi3SetUInt64: line_a_segments is a structural parameter: set it in "
                                   "ConfigurationMode (the FMU is in Instantiated)")
+    fmu.free(c)  # an Error leaves the instance in the error state
+    # out of range, shown as given: 2^64 - 1 has no exact double (it would print as 2^64)
+    c = fmu.instantiate()
+    assert fmu.call("fmi3EnterConfigurationMode", c) == OK
+    assert fmu.call("fmi3SetUInt64", c, vr, 1, (ctypes.c_uint64 * 1)(2**64 - 1), 1) == ERROR
+    assert "line_a_segments = 18446744073709551615 is outside the allowed range [1, 64]" in fmu.last_message()
     fmu.free(c)
 
 

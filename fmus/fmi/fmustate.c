@@ -98,10 +98,16 @@ static Status check(ModelInstance *inst, const unsigned char *bytes, size_t size
     if (strncmp(h->api, inst->api->name, sizeof h->api) != 0)
         return instance_error(inst, "the FMU state is of the %.15s interface, this instance uses %s", h->api,
                               inst->api->name);
-    if (h->variables_size != sizeof *v || h->stored > (1u << 24) || h->stored != (h->initialized ? h->nx : 0) ||
-        h->size != size || size != state_size(h->stored))
+    if (h->size != size)
         return instance_error(inst, "the FMU state is %zu bytes but its header describes %llu", size,
                               (unsigned long long)h->size);
+    if (h->variables_size != sizeof *v)
+        return instance_error(inst, "the FMU state's variables take %llu bytes, this build's %zu",
+                              (unsigned long long)h->variables_size, sizeof *v);
+    if (h->stored > (1u << 24) || h->stored != (h->initialized ? h->nx : 0) || size != state_size(h->stored))
+        return instance_error(inst, "the FMU state's header is inconsistent: %llu states stored of %llu (%s), "
+                              "%zu bytes", (unsigned long long)h->stored, (unsigned long long)h->nx,
+                              h->initialized ? "initialized" : "not initialized", size);
     uint64_t sum;
     memcpy(&sum, bytes + size - sizeof sum, sizeof sum);
     if (sum != checksum(bytes, size - sizeof sum)) return instance_error(inst, "the FMU state is corrupt (checksum)");

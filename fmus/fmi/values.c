@@ -120,14 +120,16 @@ Status instance_get(ModelInstance *inst, VarType type, const ValueReference vr[]
 /* --- setting --- */
 
 /* 0 if value is allowed for element j of declaration d (parameters: finite and within their range). */
-static int out_of_range(const Declaration *d, int j, double value, char *message, size_t size) {
+/* `exact`: the value as the importer gave it, when a double cannot show it (a UInt64 above 2^53); NULL: formatted. */
+static int out_of_range(const Declaration *d, int j, double value, const char *exact, char *message, size_t size) {
     const int bounded = d->min < d->max;
     if (isfinite(value) && (!bounded || (value >= d->min && value <= d->max))) return 0;
     char name[160];
     core_element_name(d, j, name, sizeof name);
     const char *unit = strcmp(d->unit, "1") == 0 ? "" : d->unit;
     char shown[64]; /* an Integer's value in full */
-    if (d->type == TYPE_REAL) snprintf(shown, sizeof shown, "%.6g", value);
+    if (exact) snprintf(shown, sizeof shown, "%s", exact);
+    else if (d->type == TYPE_REAL) snprintf(shown, sizeof shown, "%.6g", value);
     else snprintf(shown, sizeof shown, "%.0f", value);
     if (bounded)
         snprintf(message, size, "parameter %s = %s%s%s is outside the allowed range [%.6g, %.6g]%s%s", name, shown,
@@ -144,7 +146,7 @@ int core_check_parameters(ModelInstance *inst) {
         const char *field = (const char *)&inst->v + d->offset;
         for (int j = 0; j < d->dim; j++) {
             const double value = d->type == TYPE_REAL ? ((const double *)field)[j] : ((const int *)field)[j];
-            if (out_of_range(d, j, value, inst->message, sizeof inst->message)) return 1;
+            if (out_of_range(d, j, value, NULL, inst->message, sizeof inst->message)) return 1;
         }
     }
     return 0;
@@ -213,7 +215,10 @@ static int acceptable(const Target *t, VarType type, const void *values, size_t 
     const double value = type == TYPE_REAL      ? ((const double *)values)[at]
                          : type == TYPE_INTEGER ? (double)((const int *)values)[at]
                                                 : (double)((const uint64_t *)values)[at];
-    if (t->d->causality == CAUSALITY_parameter) return !out_of_range(t->d, t->element, value, message, size);
+    char exact[24];
+    if (type == TYPE_UINT64) snprintf(exact, sizeof exact, "%llu", (unsigned long long)((const uint64_t *)values)[at]);
+    if (t->d->causality == CAUSALITY_parameter)
+        return !out_of_range(t->d, t->element, value, type == TYPE_UINT64 ? exact : NULL, message, size);
     if (isfinite(value)) return 1;
     snprintf(message, size, "input %s = %g is not a finite number", name, value);
     return 0;
