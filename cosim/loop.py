@@ -218,7 +218,7 @@ def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback
         for n in channels:
             m.connect(f"{PLANT_BLOCK}.{n}", f"{SENSOR_BLOCK}.{n}")
         for name in ctrl.input_names:
-            src = REFERENCE_BLOCK if name in contract.references or name in ref_outputs else SENSOR_BLOCK
+            src = REFERENCE_BLOCK if name in ref_outputs else SENSOR_BLOCK
             m.connect(f"{src}.{name}", f"{CONTROLLER_BLOCK}.{name}")
         for n in contract.commands:
             m.connect(f"{CONTROLLER_BLOCK}.{n}", f"{PLANT_BLOCK}.{n}")
