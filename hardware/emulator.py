@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import collections
 import json
+import math
 import os
 import shutil
 import signal
@@ -41,6 +42,7 @@ from typing import Any, Mapping
 
 import fmpy
 
+from cosim.binary_check import BinaryError, check_shared_library
 from cosim.contracts import load_contract
 
 from .contract import REPO, rig_channels
@@ -56,7 +58,21 @@ def default_fmu(plant: str) -> Path:
 
 
 class EmulatorError(RuntimeError):
-    """The server could not start, or it stopped unexpectedly (the message has its last stderr lines)."""
+    """The server could not start, or it stopped unexpectedly (the message has its last stderr lines).
+
+    ``started`` is False when the server never reported ready: nothing ran (the command line's exit status 2)."""
+
+    def __init__(self, message: str, started: bool = True):
+        super().__init__(message)
+        self.started = started
+
+
+def plant_binary(unzipdir: str | os.PathLike, md=None) -> Path:
+    """The Co-Simulation shared library of an extracted plant FMU (the one the server's driver dlopens)."""
+    md = fmpy.read_model_description(str(unzipdir)) if md is None else md
+    if md.coSimulation is None:
+        raise ValueError(f"the plant FMU {md.modelName} has no Co-Simulation interface")
+    return Path(unzipdir) / "binaries" / "linux64" / (md.coSimulation.modelIdentifier + ".so")
 
 
 def server_arguments(unzipdir: str | os.PathLike, plant: str = "actuator",
@@ -69,8 +85,7 @@ def server_arguments(unzipdir: str | os.PathLike, plant: str = "actuator",
             driver cannot set. Parameter aliases (cosim.aliases) are expanded as for the simulated plant.
     """
     md = fmpy.read_model_description(str(unzipdir))
-    if md.coSimulation is None:
-        raise ValueError(f"the plant FMU {md.modelName} has no Co-Simulation interface")
+    binary = plant_binary(unzipdir, md)
     variables = {v.name: v for v in md.modelVariables}
     ch = rig_channels(plant)
 
@@ -81,7 +96,7 @@ def server_arguments(unzipdir: str | os.PathLike, plant: str = "actuator",
                              f"{plant} contract's rig channels need")
         return str(v.valueReference)
 
-    options = [f"binary={Path(unzipdir) / 'binaries' / 'linux64' / (md.coSimulation.modelIdentifier + '.so')}",
+    options = [f"binary={binary}",
                f"guid={md.guid}", f"sampling={sampling}", f"clock={clock}",
                "command_vr=" + ",".join(vr(n, "input") for n in ch.command),
                "measure_vr=" + ",".join(vr(n, "output") for n in ch.measure)]
@@ -139,13 +154,19 @@ class Emulator:
             raise FileNotFoundError(f"the plant FMU {fmu} is missing: build it with `make fmus`")
         self._unzipdir = fmpy.extract(str(fmu))
         try:
+            binary = plant_binary(self._unzipdir)
+            try:  # the server would die of SIGBUS (truncated) or in ld.so (corrupt) without a word
+                check_shared_library(binary)
+            except BinaryError as e:
+                raise ValueError(f"the plant FMU {fmu}: {binary.relative_to(self._unzipdir)} {e} "
+                                 f"(rebuild or replace the FMU)") from None
             self.args = [str(server), "--port", str(port), "--watchdog-periods", str(watchdog_periods),
                          "--seed", str(seed), "--loss-in", repr(loss if loss_in is None else loss_in),
                          "--loss-out", repr(loss if loss_out is None else loss_out), "--delay-ms", repr(delay_ms),
                          "--jitter-ms", repr(jitter_ms), "--dropout", repr(dropout), "--rig-name", "emulator"]
-            if kill_after_commands:
+            if kill_after_commands is not None:  # 0 or < 0: refused by the server
                 self.args += ["--kill-after-commands", str(kill_after_commands)]
-            if kill_after_s:
+            if kill_after_s is not None:
                 self.args += ["--kill-after-s", repr(kill_after_s)]
             self.args += server_arguments(self._unzipdir, plant, parameters, sampling=sampling, clock=clock)
         except BaseException:
@@ -158,10 +179,12 @@ class Emulator:
         self.report: dict[str, Any] | None = None
         self._changed = threading.Condition()
         self._threads: list[threading.Thread] = []
+        self._started_at = self._ended_at = None  # time.monotonic() of the start and of the server's exit
 
     # -- process -----------------------------------------------------------------
     def start(self, timeout: float = 10.0) -> "Emulator":
         """Start the server and wait until it listens."""
+        self._started_at = time.monotonic()
         self.process = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                         bufsize=1)
         self._threads = [threading.Thread(target=self._read_events, daemon=True),
@@ -182,18 +205,30 @@ class Emulator:
             with self._changed:
                 self.events.append(event)
                 self._changed.notify_all()
-        with self._changed:
+        with self._changed:  # end of its stdout: the server has exited
+            self._ended_at = time.monotonic()
             self._changed.notify_all()
 
     def _read_stderr(self) -> None:
         for line in self.process.stderr:
             self.stderr.append(line.rstrip())
 
-    def _failure(self, what: str) -> EmulatorError:
+    def _failure(self, what: str, started: bool = True) -> EmulatorError:
+        """EmulatorError: ``what``, how the server ended if it has, and its stderr (all of it: read to the end
+        once it has exited, so that its own message is never lost to the reader thread)."""
         code = self.process.poll() if self.process else None
-        status = "" if code is None else (f" (killed by signal {-code})" if code < 0 else f" (exit status {code})")
+        status = ""
+        if code is not None:
+            self._threads[1].join(5.0)  # its stderr is closed at exit: the reader reaches the end at once
+            if code < 0:
+                name = signal.Signals(-code).name if -code in signal.valid_signals() else "?"
+                how = f"was killed by signal {-code} ({name})"
+            else:
+                how = f"exited with status {code}"
+            ended = self._ended_at if self._ended_at is not None else time.monotonic()
+            status = f"; the server {how} {ended - self._started_at:.2f} s after it was started"
         tail = "\n  ".join(self.stderr)
-        return EmulatorError(f"rig emulator: {what}{status}" + (f"; its stderr:\n  {tail}" if tail else ""))
+        return EmulatorError(f"rig emulator: {what}{status}" + (f"; its stderr:\n  {tail}" if tail else ""), started)
 
     def wait_event(self, name: str, timeout: float, after: int = 0) -> dict[str, Any]:
         """The first event ``name`` at index >= ``after`` in :attr:`events`, waiting up to ``timeout`` s."""
@@ -203,9 +238,17 @@ class Emulator:
                 for e in self.events[after:]:
                     if e.get("event") == name:
                         return e
+                started = any(e.get("event") == "ready" for e in self.events)
+                if not self._threads[0].is_alive():  # its stdout has ended: the server has exited
+                    try:
+                        self.process.wait(5.0)
+                    except subprocess.TimeoutExpired:
+                        pass
+                    raise self._failure(f"no {name!r} report", started)
                 left = deadline - time.monotonic()
-                if left <= 0 or (self.process.poll() is not None and not self._threads[0].is_alive()):
-                    raise self._failure(f"no {name!r} report within {timeout:g} s")
+                if left <= 0:
+                    raise self._failure(f"no {name!r} report within {timeout:g} s; the server is still running",
+                                        started)
                 self._changed.wait(min(left, 0.1))
 
     def counters(self, timeout: float = 5.0) -> dict[str, Any]:
@@ -274,6 +317,16 @@ def _non_negative(text: str) -> float:
     return v
 
 
+def _report_interval(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0.0):
+        raise argparse.ArgumentTypeError(f"got {text}; expected a finite number of s >= 0 (0: no reports)")
+    return v
+
+
 def _parameters(scenario: str | None, sets: list[str]) -> dict[str, Any]:
     params: dict[str, Any] = {}
     if scenario:
@@ -339,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--clock", choices=("sequence", "wall"), default="sequence",
                    help="the plant follows the command sequence numbers, or the server's clock")
     p.add_argument("--seed", type=int, default=1, help="seed of the fault stream")
-    p.add_argument("--report-s", type=float, default=0.0, help="print the counters every this many seconds")
+    p.add_argument("--report-s", type=_report_interval, default=0.0, help="print the counters every this many seconds")
     a = p.parse_args(argv)
     try:
         emu = Emulator(a.port, a.fmu, a.plant, _parameters(a.scenario, a.set), loss=a.loss, loss_in=a.loss_in,
@@ -374,13 +427,13 @@ def main(argv: list[str] | None = None) -> int:
             if text:
                 print(text, file=sys.stderr)
         if died:
-            print(str(emu._failure("the server stopped")), file=sys.stderr)
+            print(str(emu._failure("the server stopped while serving")), file=sys.stderr)
             return 1
         print("final counters:\n" + format_counters(report or {}), file=sys.stderr)
         return 0
     except EmulatorError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 1
+        return 1 if e.started else 2  # 2: refused before anything ran (bad arguments, plant, FMU)
     finally:
         emu.kill()
         emu.close()

@@ -395,3 +395,148 @@ def test_the_daq_stub_serves_sessions_with_every_channel_invalid():
     finally:
         server.terminate()
         server.wait(10)
+
+
+# --- start-up: refused before "ready" with the server's and the plant's own words (exit status 2) ----------------
+
+def _unzipped(tmp_path, name="actuator"):
+    import zipfile
+
+    d = tmp_path / "unzipped"
+    with zipfile.ZipFile(fmu(name)) as z:
+        z.extractall(d)
+    return d
+
+
+def _zipped(d, path):
+    import zipfile
+
+    with zipfile.ZipFile(path, "w") as z:
+        for f in sorted(d.rglob("*")):
+            z.write(f, f.relative_to(d).as_posix())
+    return path
+
+
+@pytest.mark.parametrize("kwargs, said", [
+    ({"port": 70000}, "--port = 70000 is not a number in [0, 65535]"),
+    ({"watchdog_periods": 0}, "--watchdog-periods = 0 is not a number in [1, 10000]"),
+    ({"kill_after_commands": -1}, "--kill-after-commands = -1 is not a number in [1, 1e+15]"),
+    ({"seed": -1}, "--seed = -1 is not a number in [0, 1e+15]"),
+])
+def test_a_refused_option_is_reported_in_the_servers_words_every_time(kwargs, said):
+    """The server exits at once with its message on stderr; the error must carry it (it was lost in about half
+    the runs: the error was built before the stderr reader had read it) and say how the server ended."""
+    for _ in range(5):  # the lost message was a race: each of these runs lost it with probability ~1/2
+        emu = Emulator(**kwargs)
+        try:
+            with pytest.raises(Exception) as raised:
+                emu.start()
+        finally:
+            emu.close()
+        text = str(raised.value)
+        assert said in text and "the server exited with status 2" in text and "within" not in text, text
+        assert raised.value.started is False
+
+
+def test_the_command_line_exits_with_status_2_for_a_refused_argument():
+    import sys
+
+    for args, said in ((["--port", "70000"], "--port = 70000 is not a number in [0, 65535]"),
+                       (["--port", "0", "--report-s", "nan"], "--report-s: got nan; expected a finite number of s >= 0"),
+                       (["--port", "0", "--report-s", "-5"], "--report-s: got -5; expected a finite number of s >= 0")):
+        r = subprocess.run([sys.executable, "-m", "hardware.emulator", *args], capture_output=True, text=True,
+                           timeout=60)
+        assert r.returncode == 2 and said in r.stderr, r.stderr
+
+
+def test_a_truncated_plant_binary_is_named_before_the_server_starts(tmp_path):
+    d = _unzipped(tmp_path)
+    so = d / "binaries" / "linux64" / "actuator.so"
+    so.write_bytes(so.read_bytes()[: so.stat().st_size // 2])
+    bad = _zipped(d, tmp_path / "truncated.fmu")
+    with pytest.raises(ValueError, match=r"truncated.fmu: binaries/linux64/actuator.so is truncated: .* but the "
+                                         r"file has \d+ bytes \(rebuild or replace the FMU\)"):
+        Emulator(fmu=bad)
+
+
+def test_a_corrupt_plant_binary_names_the_binary(tmp_path):
+    """Random bytes after the first 8 KiB, same size: the ELF headers pass, dlopen crashes the server (SIGSEGV or
+    an ld.so assertion). The binary check of cosim (cosim.binary_check) may learn to catch it; until then the
+    server's last word names the binary it was loading and the error says how the server died."""
+    import random
+
+    d = _unzipped(tmp_path)
+    so = d / "binaries" / "linux64" / "actuator.so"
+    data = bytearray(so.read_bytes())
+    rng = random.Random(1)
+    data[8192:] = bytes(rng.randrange(256) for _ in range(len(data) - 8192))
+    so.write_bytes(bytes(data))
+    bad = _zipped(d, tmp_path / "corrupt.fmu")
+    from hardware.emulator import EmulatorError
+
+    with pytest.raises((ValueError, EmulatorError)) as raised:
+        emu = Emulator(fmu=bad)
+        try:
+            emu.start()
+        finally:
+            emu.close()
+    text = str(raised.value)
+    assert "actuator.so" in text and "within" not in text, text
+    if isinstance(raised.value, EmulatorError):
+        assert "the server was killed by signal" in text or "the server exited with status" in text, text
+
+
+@pytest.mark.parametrize("parameters, said", [
+    ({"line_segments": 1000}, "fmi2SetInteger: parameter line_a_segments = 1000 is outside the allowed range [1, 64]"),
+    ({"line_length": -1}, "fmi2SetReal: parameter line_a_length = -1 m is outside the allowed range [0.01, 100] m"),
+])
+def test_a_plant_parameter_the_fmu_refuses_stops_the_start_with_the_fmus_whole_message(parameters, said):
+    """The plant is instantiated and initialised once before "ready": a refused parameter is found then, not
+    by the first client, and the message is the FMU's, whole."""
+    emu = Emulator(parameters=parameters)
+    try:
+        with pytest.raises(Exception) as raised:
+            emu.start()
+    finally:
+        emu.close()
+    text = str(raised.value)
+    assert f"plant FMU: initialization failed: {said}" in text and "exited with status 2" in text, text
+
+
+def test_a_plant_fmu_whose_guid_its_binary_does_not_know_stops_the_start(tmp_path):
+    d = _unzipped(tmp_path)
+    md = d / "modelDescription.xml"
+    text = md.read_text()
+    import re
+
+    guid = re.search(r'guid="(\{[^"]+\})"', text).group(1)
+    wrong = "{00000000-0000-0000-0000-000000000000}"
+    md.write_text(text.replace(guid, wrong))
+    emu = Emulator(fmu=_zipped(d, tmp_path / "wrong_guid.fmu"))
+    try:
+        with pytest.raises(Exception) as raised:
+            emu.start()
+    finally:
+        emu.close()
+    said = str(raised.value)
+    assert "plant FMU: fmi2Instantiate failed: " in said and wrong in said and guid in said, said
+
+
+def test_a_long_refusal_is_cut_after_a_whole_word_and_reported_whole():
+    """A REJECT's text field holds 64 bytes (PROTOCOL.md): a longer message arrives cut after its last whole word
+    that fits, with "…", and the server's report has it whole. (The driver is given one measurement value
+    reference fewer than the contract has, which it finds when a session begins.)"""
+    emu = Emulator(parameters=PARAMS)
+    i = next(i for i, a in enumerate(emu.args) if a.startswith("measure_vr="))
+    emu.args[i] = emu.args[i].rsplit(",", 1)[0]
+    with emu:
+        with pytest.raises(RigClientError) as raised:
+            connect(emu)
+        reject = emu.wait_event("reject", 5)
+    whole = (f"fmu driver: the contract has 1 command and {len(CH.measure)} measurement channels, the driver was "
+             f"given 1 and {len(CH.measure) - 1} value references")
+    assert reject["message"] == whole
+    sent = str(raised.value).split("refused the session (driver failure): ", 1)[1]
+    assert sent.endswith("…") and len(sent.encode()) <= 64
+    kept = sent[:-1]
+    assert whole.startswith(kept) and whole[len(kept)] == " ", sent  # cut before a space: the last word whole

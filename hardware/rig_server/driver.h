@@ -1,14 +1,14 @@
 /* The interface between the rig's I/O server (server.c: protocol, sessions, watchdog, fault injection) and what
  * drives the valve and reads the sensors: the FMU driver (driver_fmu.c, a plant model in real time: the
  * emulator) or a DAQ (driver_daq_stub.c, the template for real hardware). A driver sees only channel values in
- * contract order and rig times; it never sees a frame. Messages go to msg (size MSG_SIZE), NUL-terminated. */
+ * contract order and rig times; it never sees a frame. Messages go to msg (size DRIVER_MSG_SIZE), NUL-terminated. */
 #ifndef RIG_DRIVER_H
 #define RIG_DRIVER_H
 
 #include <stddef.h>
 #include <stdint.h>
 
-#define DRIVER_MSG_SIZE 256
+#define DRIVER_MSG_SIZE 1024 /* a plant FMU's message whole: they name the variable, value and range */
 
 typedef struct {
     size_t n_command, n_measure;

@@ -116,6 +116,23 @@ static int parse_parameter(FmuDriver *f, const char *key, const char *value, cha
     return 0;
 }
 
+/* A fresh plant instance, parameters set and initialised: the state every session starts from. */
+static int start_plant(FmuDriver *f, char *msg) {
+    if (f->instance) f->fmi2FreeInstance(f->instance);
+    f->last_log[0] = 0;
+    f->instance = f->fmi2Instantiate("rig", fmi2CoSimulation, f->guid, f->resources[0] ? f->resources : NULL,
+                                     &f->callbacks, fmi2False, fmi2False);
+    if (!f->instance) return fmu_fail(msg, "plant FMU: fmi2Instantiate failed: %s", f->last_log);
+    fmi2Status st = fmi2OK;
+    if (f->n_real) st = f->fmi2SetReal(f->instance, f->real_vr, f->n_real, f->real_value);
+    if (st <= fmi2Warning && f->n_integer) st = f->fmi2SetInteger(f->instance, f->integer_vr, f->n_integer, f->integer_value);
+    if (st <= fmi2Warning) st = f->fmi2SetupExperiment(f->instance, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    if (st <= fmi2Warning) st = f->fmi2EnterInitializationMode(f->instance);
+    if (st <= fmi2Warning) st = f->fmi2ExitInitializationMode(f->instance);
+    if (st > fmi2Warning) return fmu_fail(msg, "plant FMU: initialization failed: %s", f->last_log);
+    return 0;
+}
+
 static int fmu_open(Driver *d, int n_options, char **options, char *msg) {
     FmuDriver *f = d->state;
     memset(f, 0, sizeof *f);
@@ -151,6 +168,7 @@ static int fmu_open(Driver *d, int n_options, char **options, char *msg) {
     }
     if (!f->binary[0] || !f->guid[0]) return fmu_fail(msg, "fmu driver: the options binary= and guid= are required");
     if (!f->n_command_vr || !f->n_measure_vr) return fmu_fail(msg, "fmu driver: the options command_vr= and measure_vr= are required");
+    fprintf(stderr, "rig_server: fmu driver: loading %s\n", f->binary); /* the last word if a corrupt one kills us */
     f->library = dlopen(f->binary, RTLD_NOW | RTLD_LOCAL);
     if (!f->library) return fmu_fail(msg, "fmu driver: cannot load %s: %s", f->binary, dlerror());
 #define FMU_LOAD(ret, name, args) *(void **)(&f->name) = dlsym(f->library, #name);
@@ -164,6 +182,11 @@ static int fmu_open(Driver *d, int n_options, char **options, char *msg) {
         if (!needed[i]) return fmu_fail(msg, "fmu driver: %s is not an FMI 2.0 Co-Simulation binary (fmi2 functions missing)", f->binary);
     f->callbacks = (fmi2CallbackFunctions){.logger = fmu_logger, .allocateMemory = calloc, .freeMemory = free,
                                            .componentEnvironment = f};
+    /* Once now, so that a GUID the binary does not know or a parameter the plant refuses stops the server before
+     * it reports ready, with the plant's own message, instead of failing every session. */
+    if (start_plant(f, msg)) return 1;
+    f->fmi2FreeInstance(f->instance);
+    f->instance = NULL;
     return 0;
 }
 
@@ -194,23 +217,13 @@ static int fmu_begin(Driver *d, const DriverSession *s, double *values, uint32_t
     if (s->n_command != f->n_command_vr || s->n_measure != f->n_measure_vr)
         return fmu_fail(msg, "fmu driver: the contract has %zu command and %zu measurement channels, the driver was "
                              "given %zu and %zu value references", s->n_command, s->n_measure, f->n_command_vr, f->n_measure_vr);
-    if (f->instance) f->fmi2FreeInstance(f->instance);
-    f->instance = f->fmi2Instantiate("rig", fmi2CoSimulation, f->guid, f->resources[0] ? f->resources : NULL,
-                                     &f->callbacks, fmi2False, fmi2False);
-    if (!f->instance) return fmu_fail(msg, "plant FMU: fmi2Instantiate failed: %s", f->last_log);
+    if (start_plant(f, msg)) return 1;
     f->n_command = s->n_command;
     f->n_measure = s->n_measure;
     f->period_ns = s->period_ns;
     f->h = (double)s->period_ns / 1e9;
     f->ticks = 0;
     f->started = 0;
-    fmi2Status st = fmi2OK;
-    if (f->n_real) st = f->fmi2SetReal(f->instance, f->real_vr, f->n_real, f->real_value);
-    if (st <= fmi2Warning && f->n_integer) st = f->fmi2SetInteger(f->instance, f->integer_vr, f->n_integer, f->integer_value);
-    if (st <= fmi2Warning) st = f->fmi2SetupExperiment(f->instance, fmi2False, 0.0, 0.0, fmi2False, 0.0);
-    if (st <= fmi2Warning) st = f->fmi2EnterInitializationMode(f->instance);
-    if (st <= fmi2Warning) st = f->fmi2ExitInitializationMode(f->instance);
-    if (st > fmi2Warning) return fmu_fail(msg, "plant FMU: initialization failed: %s", f->last_log);
     *sample_ns = 0; /* the server stamps it */
     return sample(f, values, valid, msg);
 }

@@ -175,12 +175,30 @@ static int send_frame(PlFrame *f, const struct sockaddr_storage *to, socklen_t t
     return n;
 }
 
+/* text into a notice's PL_TEXT_SIZE bytes: whole if it fits, else cut after the last whole word that leaves room
+ * for a "…" (U+2026, 3 bytes of UTF-8), never inside a word or a UTF-8 character. The JSON report has it whole. */
+static void notice_text(char *out, const char *text) {
+    static const char ellipsis[] = "\xe2\x80\xa6";
+    const size_t n = strlen(text), room = PL_TEXT_SIZE - (sizeof ellipsis - 1);
+    if (n <= PL_TEXT_SIZE) {
+        memcpy(out, text, n + 1);
+        return;
+    }
+    size_t cut = room;
+    while (cut > room / 2 && text[cut] != ' ') cut--; /* at a space: the word before it is whole */
+    if (text[cut] != ' ') /* one word longer than half the field: cut it, at a character boundary */
+        for (cut = room; cut > 0 && ((unsigned char)text[cut] & 0xC0) == 0x80; cut--) {}
+    while (cut > 0 && (text[cut - 1] == ' ' || text[cut - 1] == ',' || text[cut - 1] == ':')) cut--;
+    memcpy(out, text, cut);
+    memcpy(out + cut, ellipsis, sizeof ellipsis);
+}
+
 static void send_notice(uint8_t type, uint32_t session_id, uint32_t nonce, int reason, const char *text,
                         const struct sockaddr_storage *to, socklen_t to_length, OutKind kind) {
     PlFrame f = {.header = {.type = type, .session = session_id}};
     f.body.notice.nonce = nonce;
     f.body.notice.reason = (uint16_t)reason;
-    snprintf(f.body.notice.text, sizeof f.body.notice.text, "%s", text);
+    notice_text(f.body.notice.text, text);
     send_frame(&f, to, to_length, kind, NULL);
 }
 
@@ -260,7 +278,7 @@ static void watchdog_trip(int64_t now, int64_t due) {
 
 static void reject_hello(const PlFrame *f, const struct sockaddr_storage *from, socklen_t from_length, int reason,
                          const char *format, ...) {
-    char text[PL_TEXT_SIZE + 1];
+    char text[DRIVER_MSG_SIZE]; /* whole in the report; the REJECT carries what fits (notice_text) */
     va_list args;
     va_start(args, format);
     vsnprintf(text, sizeof text, format, args);
@@ -685,7 +703,8 @@ int main(int argc, char **argv) {
     char msg[DRIVER_MSG_SIZE] = "";
     if (cfg.driver->open(cfg.driver, cfg.n_driver_options, cfg.driver_options, msg) != 0) {
         fprintf(stderr, "rig_server: %s\n", msg);
-        return 1;
+        cfg.driver->close(cfg.driver);
+        return 2; /* like a bad option: refused before serving */
     }
     if (cfg.driver->safe(cfg.driver, cfg.rig_safe, msg) != 0) fprintf(stderr, "rig_server: safe command: %s\n", msg);
     sock = open_socket();
