@@ -6,6 +6,10 @@ step's end, so sleep overshoot and slow steps do not accumulate into drift. A st
 step's start time is an **overrun**. The pacer does not sleep then, and the following steps run at once until
 the loop is back on schedule.
 
+A wait is sliced (:data:`SLICE`) and ends early when a stop is requested (``stopped``, e.g. a
+:class:`StopOnSignal`): a signal handler runs between slices, and Python resumes an interrupted ``time.sleep``
+for its whole remainder, so one long sleep would hold a Ctrl-C for as long as the step lasts.
+
 :class:`RealTimePacer` paces, measures and counts; :class:`RealTimeObserver` is a pacer as an observer of the
 master's step API; :class:`StopOnSignal` turns SIGINT / SIGTERM into a request that the loop checks between steps,
 so a run stopped by Ctrl-C ends its step, terminates its blocks (the rig adapter leaves the rig in its safe state)
@@ -25,7 +29,18 @@ import numpy as np
 from .checking import Checker, describe
 from .observers import Observer, Plan
 
-__all__ = ["RealTimePacer", "RealTimeObserver", "StopOnSignal", "reduce_timer_slack", "realtime_setting"]
+__all__ = ["RealTimePacer", "RealTimeObserver", "StopOnSignal", "reduce_timer_slack", "realtime_setting",
+           "REALTIME_RANGE", "SLICE"]
+
+SLICE = 0.05
+"""s: the longest single sleep of a wait; a stop request is seen within it (Ctrl-C answered in < 0.1 s)."""
+
+REALTIME_RANGE = (1e-3, 1e3)
+"""The real-time factors a scenario may ask for (simulated s per wall-clock s). Above 1e3 a step of this project's
+scenarios (1 ms at most) is paced to 1 us or less, below the 10-100 us a sleep wakes late on Linux (make bench's
+wake_late): the pacer then only counts overruns, and ``realtime = false`` says that honestly. Below 1e-3 a 1 ms
+step lasts more than 1 s of wall time and a 1 s scenario more than 17 min; slower than watching a run needs, and
+on a rig the adapter's watchdog (10 periods of the step) trips between two commands at any factor below 0.1."""
 
 
 def reduce_timer_slack() -> bool:
@@ -49,7 +64,8 @@ class RealTimePacer:
         step_size: the communication step h, s of simulation time.
         real_time_factor: simulated seconds per wall-clock second, > 0.
         clock: monotonic clock in ns (default ``time.monotonic_ns``).
-        sleep: sleeps for a number of s (default ``time.sleep``).
+        sleep: sleeps for a number of s (default ``time.sleep``); called with at most :data:`SLICE` s.
+        stopped: returns True when a stop was requested (:class:`StopOnSignal`); a wait ends then.
 
     Attributes after a run: ``slack`` (s per step: the next step's start time minus this step's end; < 0 is an
     overrun), ``wake_late`` (s per sleep: how late it woke), ``overruns``, ``max_lag`` (s: the most the loop was
@@ -57,14 +73,15 @@ class RealTimePacer:
     """
 
     def __init__(self, step_size: float, real_time_factor: float = 1.0,
-                 clock: Callable[[], int] = time.monotonic_ns, sleep: Callable[[float], None] = time.sleep):
+                 clock: Callable[[], int] = time.monotonic_ns, sleep: Callable[[float], None] = time.sleep,
+                 stopped: Callable[[], bool] = lambda: False):
         if not (math.isfinite(step_size) and step_size > 0):
             raise ValueError(f"real time: step_size must be > 0 s, got {step_size!r}")
         if not (math.isfinite(real_time_factor) and real_time_factor > 0):
             raise ValueError(f"real time: real_time_factor must be > 0, got {real_time_factor!r}")
         self.step_size, self.real_time_factor = float(step_size), float(real_time_factor)
         self.period_ns = step_size / real_time_factor * 1e9
-        self._clock, self._sleep = clock, sleep
+        self._clock, self._sleep, self._stopped = clock, sleep, stopped
         self.anchor_ns: int | None = None
         self._slack: list[float] = []
         self._wake_late: list[float] = []
@@ -95,8 +112,12 @@ class RealTimePacer:
             self.overruns += 1
             self.max_lag = max(self.max_lag, -slack)
             return slack
-        self._sleep(slack)
-        self._wake_late.append((self._clock() - due) * 1e-9)
+        while not self._stopped():
+            left = (due - self._clock()) * 1e-9
+            if left <= 0:
+                self._wake_late.append(-left)
+                break
+            self._sleep(min(left, SLICE))
         return slack
 
     @property
@@ -131,15 +152,15 @@ class RealTimeObserver(Observer):
     """
 
     def __init__(self, real_time_factor: float = 1.0, clock: Callable[[], int] = time.monotonic_ns,
-                 sleep: Callable[[float], None] = time.sleep):
+                 sleep: Callable[[float], None] = time.sleep, stopped: Callable[[], bool] = lambda: False):
         if not (math.isfinite(real_time_factor) and real_time_factor > 0):
             raise ValueError(f"real time: real_time_factor must be > 0, got {real_time_factor!r}")
         self.real_time_factor = float(real_time_factor)
-        self._clock, self._sleep = clock, sleep
+        self._clock, self._sleep, self._stopped = clock, sleep, stopped
         self.pacer: RealTimePacer | None = None
 
     def started(self, plan: Plan) -> None:
-        self.pacer = RealTimePacer(plan.step_size, self.real_time_factor, self._clock, self._sleep)
+        self.pacer = RealTimePacer(plan.step_size, self.real_time_factor, self._clock, self._sleep, self._stopped)
 
     def step_complete(self, k, t, outputs, variables) -> None:
         if k == 0:
@@ -151,14 +172,16 @@ class RealTimeObserver(Observer):
 
 
 def realtime_setting(c: Checker, data: Mapping[str, Any], default: bool) -> float | None:
-    """A scenario's top-level ``realtime`` key: ``true`` (real time), ``false``, or a real-time factor > 0
-    (simulated s per wall-clock s). Returns the factor, or None for no pacing; absent: ``default``."""
+    """A scenario's top-level ``realtime`` key: ``true`` (real time), ``false``, or a real-time factor in
+    :data:`REALTIME_RANGE` (simulated s per wall-clock s). Returns the factor, or None for no pacing; absent:
+    ``default``."""
     value = data.get("realtime", default)
     if isinstance(value, bool):
         return 1.0 if value else None
-    if isinstance(value, (int, float)) and math.isfinite(value) and value > 0:
+    lo, hi = REALTIME_RANGE
+    if isinstance(value, (int, float)) and lo <= value <= hi:
         return float(value)
-    raise c.error("realtime", f"expected true, false or a real-time factor > 0, got {describe(value)}")
+    raise c.error("realtime", f"expected true, false or a real-time factor in [{lo:g}, {hi:g}], got {describe(value)}")
 
 
 class StopOnSignal:
@@ -169,6 +192,10 @@ class StopOnSignal:
         self.signals = signals
         self.requested: int | None = None
         self._previous: dict[int, object] = {}
+
+    def __call__(self) -> bool:
+        """True once a stop was requested (a pacer's ``stopped``)."""
+        return self.requested is not None
 
     def _handle(self, signum, frame) -> None:
         if self.requested is not None and signum == signal.SIGINT:

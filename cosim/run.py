@@ -133,11 +133,12 @@ def _simulate(loop, sc: Scenario, progress: bool) -> _Outcome:
     recorder = m.observe(Recorder())
     if progress:
         m.observe(Progress(TextProgressBar(), plan.stop_time))
-    pacer = m.observe(RealTimeObserver(sc.realtime)) if sc.realtime else None  # last: after the recording
+    stop = StopOnSignal() if sc.realtime else None  # the pacer's waits end when it is requested
+    pacer = m.observe(RealTimeObserver(sc.realtime, stopped=stop)) if sc.realtime else None  # last: after the recording
     out = _Outcome(pd.DataFrame())
     counters = None
     try:
-        with StopOnSignal() if pacer else contextlib.nullcontext() as stop:
+        with stop if stop is not None else contextlib.nullcontext():
             m.initialize()
             while not m.done:
                 if stop is not None and stop.requested is not None:

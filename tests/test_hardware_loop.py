@@ -106,12 +106,14 @@ def test_killing_the_emulator_gives_a_clean_error_within_one_period():
     assert len(r.trace) == round(r.error_time / 1e-3) + 1 or len(r.trace) == round(r.error_time / 1e-3)
 
 
-def _master(port: int, out, duration: float = 30.0) -> subprocess.Popen:
-    """``python -m cosim run`` of the scenario against the rig at ``port``, real time, 5 ms step."""
+def _master(port: int, out, duration: float = 30.0, *more: str) -> subprocess.Popen:
+    """``python -m cosim run`` of the scenario against the rig at ``port``, real time, 5 ms step (``more``: further
+    ``--set`` overrides)."""
+    sets = [a for m in more for a in ("--set", m)]
     return subprocess.Popen([sys.executable, "-m", "cosim", "run", str(SCENARIO), "--out", str(out), "--no-plots",
                              "--set", "plant.kind=rig", "--set", f"plant.address=127.0.0.1:{port}",
-                             "--set", "step=0.005", "--set", f"duration={duration}", "--set", "window=[0.0, 1.0]"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--set", "step=0.005", "--set", f"duration={duration}", "--set", "window=[0.0, 1.0]",
+                             *sets], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def _wait_for_commands(emu: Emulator, master: subprocess.Popen, n: int, timeout: float = 60.0) -> None:
@@ -171,6 +173,31 @@ def test_sigint_stops_a_real_time_run_with_the_rig_safe_and_the_trace_written(tm
     assert not [e for e in emu.events if e["event"] == "watchdog"]  # the adapter's BYE came first
 
 
+def test_sigint_stops_a_slow_motion_run_in_the_middle_of_its_wait(tmp_path):
+    """At realtime = 1e-3 a 10 ms step lasts 10 s of wall time, almost all of it in the pacer's wait. One SIGINT
+    during the wait for point 1 must end that wait (it is sliced and watches the stop request) and the run
+    cleanly, with the trace written. Before, Python resumed the interrupted sleep for its remainder: the run
+    could not end before point 1 was due, 10 s after step 0, so its wall time was over 10 s. The stop is seen
+    within one 50 ms slice; the bound of 9 s is room for a loaded machine's start-up, not a measurement."""
+    with Emulator(parameters=plant_parameters(REALTIME_PLANT), watchdog_periods=10000) as emu:  # 100 s
+        master = _master(emu.port, tmp_path / "run", 30.0, "step=0.01", "realtime=1e-3")
+        try:
+            _wait_for_commands(emu, master, 1)  # command 0 sent: the pacer waits for point 1, due 10 s later
+            master.send_signal(signal.SIGINT)
+            code = master.wait(60)
+            stderr = master.stderr.read()
+        finally:
+            master.kill()
+            master.wait()
+    assert code == 130, stderr
+    assert "stopped by SIGINT at t = " in stderr and "Traceback" not in stderr, stderr
+    summary = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert summary["status"] == "stopped" and summary["realtime"]["real_time_factor"] == 1e-3
+    assert summary["realtime"]["steps"] == 1  # point 0; the wait for point 1 was cut short
+    assert summary["wall_time_s"] < 9.0, summary["wall_time_s"]  # >= 10 s if the wait ran out; see above
+    assert len((tmp_path / "run" / "trace.csv").read_text().splitlines()) >= 3  # header, units, point 0
+
+
 def test_a_rig_run_is_paced_in_real_time():
     """The pacer never starts step k before k h on its clock (anchored when step 0 ends): 0.5 s of a 5 ms run
     take at least 0.495 s of wall-clock time. How much more they take is this machine's business (reported)."""
@@ -196,7 +223,8 @@ def test_a_rig_run_is_paced_in_real_time():
      "plant.rig.recieve_timeout", "did you mean 'receive_timeout'"),
     (["plant.kind=rig", "plant.address=127.0.0.1:50000", "plant.rig.max_missed=0"], "plant.rig.max_missed",
      "out of range"),
-    (["realtime=-1"], "realtime", "expected true, false or a real-time factor > 0"),
+    (["realtime=-1"], "realtime", "expected true, false or a real-time factor in [0.001, 1000], got integer -1"),
+    (["realtime=1e-9"], "realtime", "expected true, false or a real-time factor in [0.001, 1000], got float 1e-09"),
 ])
 def test_rig_keys_are_checked_with_the_key_named(override, key, problem):
     with pytest.raises(ScenarioError) as e:

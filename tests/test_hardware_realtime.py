@@ -10,7 +10,8 @@ import pytest
 
 from cosim.blocks import Block, Constant, Port
 from cosim.master import Master
-from cosim.realtime import RealTimeObserver, RealTimePacer, StopOnSignal
+from cosim.checking import Checker, ScenarioError
+from cosim.realtime import SLICE, RealTimeObserver, RealTimePacer, StopOnSignal, realtime_setting
 
 
 class FakeClock:
@@ -116,3 +117,52 @@ def test_the_observer_paces_a_master_run_point_by_point():
     assert report["steps"] == 11 and report["overruns"] == 1  # point 3 ends 0.5 ms after point 4 was due
     assert clock.now == pacer.pacer.deadline_ns(11)  # and the run ends on the schedule, without drift
     assert report["max_lag"] == pytest.approx(0.5e-3)
+
+
+def test_a_long_wait_ends_within_one_slice_of_a_stop_request():
+    """A step of 1000 s of wall time (factor 1e-3): the pacer sleeps in slices of at most SLICE and returns at
+    the first slice after the stop request, instead of sleeping the whole 1000 s (a signal handler cannot cut a
+    time.sleep short: Python resumes it for its remainder)."""
+    clock = FakeClock()
+    requested = []
+    p = RealTimePacer(1.0, real_time_factor=1e-3, clock=clock, sleep=clock.sleep, stopped=lambda: bool(requested))
+
+    def sleep(seconds):
+        clock.sleep(seconds)
+        if len(clock.sleeps) == 3:
+            requested.append(signal.SIGINT)  # the handler ran during the third slice
+
+    p._sleep = sleep
+    p.start()
+    start = clock.now
+    p.end_step(0)
+    assert len(clock.sleeps) == 3 and max(clock.sleeps) <= SLICE
+    assert clock.now - start <= 3 * SLICE * 1e9
+
+
+def test_the_slices_add_up_to_the_deadline_exactly():
+    clock = FakeClock()
+    p = RealTimePacer(1e-3, real_time_factor=1e-2, clock=clock, sleep=clock.sleep)  # 0.1 s periods: 2 slices each
+    p.start()
+    for k in range(5):
+        p.end_step(k)
+        assert clock.now == p.deadline_ns(k + 1)
+    assert all(s <= SLICE for s in clock.sleeps) and len(clock.sleeps) == 10
+
+
+def test_the_stop_signal_object_is_the_pacers_stop_request():
+    with StopOnSignal() as stop:
+        assert not stop()
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert stop()
+
+
+@pytest.mark.parametrize("value", [1e-9, 0.0, -1, 1e4, float("inf"), float("nan"), "fast"])
+def test_a_real_time_factor_outside_its_range_is_refused_with_key_value_and_range(value):
+    with pytest.raises(ScenarioError, match=r"realtime.*real-time factor in \[0.001, 1000\], got"):
+        realtime_setting(Checker(None, set()), {"realtime": value}, default=False)
+
+
+@pytest.mark.parametrize("value, factor", [(True, 1.0), (False, None), (1e-3, 1e-3), (1000, 1000.0), (0.5, 0.5)])
+def test_a_real_time_factor_in_its_range_is_taken(value, factor):
+    assert realtime_setting(Checker(None, set()), {"realtime": value}, default=False) == factor
