@@ -36,11 +36,12 @@ SLICE = 0.05
 """s: the longest single sleep of a wait; a stop request is seen within it (Ctrl-C answered in < 0.1 s)."""
 
 REALTIME_RANGE = (1e-3, 1e3)
-"""The real-time factors a scenario may ask for (simulated s per wall-clock s). Above 1e3 a step of this project's
-scenarios (1 ms at most) is paced to 1 us or less, below the 10-100 us a sleep wakes late on Linux (make bench's
-wake_late): the pacer then only counts overruns, and ``realtime = false`` says that honestly. Below 1e-3 a 1 ms
-step lasts more than 1 s of wall time and a 1 s scenario more than 17 min; slower than watching a run needs, and
-on a rig the adapter's watchdog (10 periods of the step) trips between two commands at any factor below 0.1."""
+"""The real-time factors a scenario may ask for (simulated s per wall-clock s). Above 1e3 the scenarios' 1 ms step
+is paced to under 1 us, and the controllers' largest, 10 ms, to under 10 us: below the 10-100 us a sleep wakes late
+on Linux (``make bench``: wake-up lateness p50 31 us here), so the pacer would only count overruns, and
+``realtime = false`` says that honestly. Below 1e-3 a 1 ms step lasts over 1 s of wall time and a 1 s scenario over
+17 min, slower than watching a run needs (on a rig the server's watchdog, 10 periods of the step by default, trips
+between two commands at any factor below 0.1 anyway)."""
 
 
 def reduce_timer_slack() -> bool:

@@ -134,7 +134,7 @@ def _simulate(loop, sc: Scenario, progress: bool) -> _Outcome:
     if progress:
         m.observe(Progress(TextProgressBar(), plan.stop_time))
     stop = StopOnSignal() if sc.realtime else None  # the pacer's waits end when it is requested
-    pacer = m.observe(RealTimeObserver(sc.realtime, stopped=stop)) if sc.realtime else None  # last: after the recording
+    pacer = m.observe(RealTimeObserver(sc.realtime, stopped=stop)) if sc.realtime else None  # last: after recording
     out = _Outcome(pd.DataFrame())
     counters = None
     try:

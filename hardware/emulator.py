@@ -50,6 +50,8 @@ from .contract import REPO, rig_channels
 __all__ = ["SERVER", "Emulator", "EmulatorError", "default_fmu", "server_arguments"]
 
 SERVER = REPO / "fmus" / "build" / "rig_server"
+LOADING = "rig_server: fmu driver: loading "
+"""The server's stderr line before it dlopens the plant binary (driver_fmu.c): its last one if the binary kills it."""
 
 
 def default_fmu(plant: str) -> Path:
@@ -154,12 +156,12 @@ class Emulator:
             raise FileNotFoundError(f"the plant FMU {fmu} is missing: build it with `make fmus`")
         self._unzipdir = fmpy.extract(str(fmu))
         try:
-            binary = plant_binary(self._unzipdir)
+            self.fmu = Path(fmu)
+            self.binary = plant_binary(self._unzipdir).relative_to(self._unzipdir)  # as in the FMU's zip
             try:  # the server would die of SIGBUS (truncated) or in ld.so (corrupt) without a word
-                check_shared_library(binary)
+                check_shared_library(Path(self._unzipdir) / self.binary)
             except BinaryError as e:
-                raise ValueError(f"the plant FMU {fmu}: {binary.relative_to(self._unzipdir)} {e} "
-                                 f"(rebuild or replace the FMU)") from None
+                raise ValueError(f"the plant FMU {fmu}: {self.binary} {e} (rebuild or replace the FMU)") from None
             self.args = [str(server), "--port", str(port), "--watchdog-periods", str(watchdog_periods),
                          "--seed", str(seed), "--loss-in", repr(loss if loss_in is None else loss_in),
                          "--loss-out", repr(loss if loss_out is None else loss_out), "--delay-ms", repr(delay_ms),
@@ -213,20 +215,29 @@ class Emulator:
         for line in self.process.stderr:
             self.stderr.append(line.rstrip())
 
-    def _failure(self, what: str, started: bool = True) -> EmulatorError:
-        """EmulatorError: ``what``, how the server ended if it has, and its stderr (all of it: read to the end
-        once it has exited, so that its own message is never lost to the reader thread)."""
+    def _how_it_ended(self) -> str | None:
+        """How the server ended ("exited with status 2 0.01 s after it was started"), None while it runs. Reads
+        its stderr to the end first: the message a server exits with is never lost to the reader thread."""
         code = self.process.poll() if self.process else None
-        status = ""
-        if code is not None:
-            self._threads[1].join(5.0)  # its stderr is closed at exit: the reader reaches the end at once
-            if code < 0:
-                name = signal.Signals(-code).name if -code in signal.valid_signals() else "?"
-                how = f"was killed by signal {-code} ({name})"
-            else:
-                how = f"exited with status {code}"
-            ended = self._ended_at if self._ended_at is not None else time.monotonic()
-            status = f"; the server {how} {ended - self._started_at:.2f} s after it was started"
+        if code is None:
+            return None
+        self._threads[1].join(5.0)  # its stderr is closed at exit: the reader reaches the end at once
+        if code < 0:
+            name = signal.Signals(-code).name if -code in signal.valid_signals() else "?"
+            how = f"was killed by signal {-code} ({name})"
+        else:
+            how = f"exited with status {code}"
+        ended = self._ended_at if self._ended_at is not None else time.monotonic()
+        return f"{how} {ended - self._started_at:.2f} s after it was started"
+
+    def _failure(self, what: str, started: bool = True) -> EmulatorError:
+        """EmulatorError: ``what``, how the server ended if it has, and its stderr."""
+        how = self._how_it_ended()
+        own = [line for line in self.stderr if line.startswith("rig_server: ")]
+        if not started and how and own and own[-1].startswith(LOADING):  # it died in dlopen: nothing after it
+            what = (f"the plant FMU {self.fmu}: loading its binary {self.binary} killed the server: the binary is "
+                    f"corrupt (rebuild or replace the FMU)")
+        status = f"; the server {how}" if how else ""
         tail = "\n  ".join(self.stderr)
         return EmulatorError(f"rig emulator: {what}{status}" + (f"; its stderr:\n  {tail}" if tail else ""), started)
 

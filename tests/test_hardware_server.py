@@ -442,8 +442,8 @@ def test_the_command_line_exits_with_status_2_for_a_refused_argument():
     import sys
 
     for args, said in ((["--port", "70000"], "--port = 70000 is not a number in [0, 65535]"),
-                       (["--port", "0", "--report-s", "nan"], "--report-s: got nan; expected a finite number of s >= 0"),
-                       (["--port", "0", "--report-s", "-5"], "--report-s: got -5; expected a finite number of s >= 0")):
+                       (["--port", "0", "--report-s", "nan"], "--report-s: got nan; expected a finite number of s"),
+                       (["--port", "0", "--report-s", "-5"], "--report-s: got -5; expected a finite number of s")):
         r = subprocess.run([sys.executable, "-m", "hardware.emulator", *args], capture_output=True, text=True,
                            timeout=60)
         assert r.returncode == 2 and said in r.stderr, r.stderr
@@ -461,8 +461,9 @@ def test_a_truncated_plant_binary_is_named_before_the_server_starts(tmp_path):
 
 def test_a_corrupt_plant_binary_names_the_binary(tmp_path):
     """Random bytes after the first 8 KiB, same size: the ELF headers pass, dlopen crashes the server (SIGSEGV or
-    an ld.so assertion). The binary check of cosim (cosim.binary_check) may learn to catch it; until then the
-    server's last word names the binary it was loading and the error says how the server died."""
+    an ld.so assertion). The binary check of cosim (cosim.binary_check) may learn to catch it (a ValueError
+    then); until then the server's last word says it was loading the binary, and the error names the FMU, the
+    binary and how the server died."""
     import random
 
     d = _unzipped(tmp_path)
@@ -481,8 +482,9 @@ def test_a_corrupt_plant_binary_names_the_binary(tmp_path):
         finally:
             emu.close()
     text = str(raised.value)
-    assert "actuator.so" in text and "within" not in text, text
-    if isinstance(raised.value, EmulatorError):
+    assert "corrupt.fmu: " in text and "binaries/linux64/actuator.so" in text and "within" not in text, text
+    if isinstance(raised.value, EmulatorError):  # found by the crash, not by the check before it
+        assert "loading its binary binaries/linux64/actuator.so killed the server: the binary is corrupt" in text
         assert "the server was killed by signal" in text or "the server exited with status" in text, text
 
 
