@@ -228,7 +228,7 @@ class Emulator:
         else:
             how = f"exited with status {code}"
         ended = self._ended_at if self._ended_at is not None else time.monotonic()
-        return f"{how} {ended - self._started_at:.2f} s after it was started"
+        return f"{how}, {ended - self._started_at:.2f} s after it was started"
 
     def _failure(self, what: str, started: bool = True) -> EmulatorError:
         """EmulatorError: ``what``, how the server ended if it has, and its stderr."""
@@ -322,19 +322,12 @@ def _probability(text: str) -> float:
 
 
 def _non_negative(text: str) -> float:
-    v = float(text)
-    if not v >= 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return v
-
-
-def _report_interval(text: str) -> float:
     try:
         v = float(text)
     except ValueError:
         v = math.nan
     if not (math.isfinite(v) and v >= 0.0):
-        raise argparse.ArgumentTypeError(f"got {text}; expected a finite number of s >= 0 (0: no reports)")
+        raise argparse.ArgumentTypeError(f"got {text}; expected a finite number >= 0")
     return v
 
 
@@ -403,7 +396,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--clock", choices=("sequence", "wall"), default="sequence",
                    help="the plant follows the command sequence numbers, or the server's clock")
     p.add_argument("--seed", type=int, default=1, help="seed of the fault stream")
-    p.add_argument("--report-s", type=_report_interval, default=0.0, help="print the counters every this many seconds")
+    p.add_argument("--report-s", type=_non_negative, default=0.0,
+                   help="print the counters every this many seconds (0: only at the end)")
     a = p.parse_args(argv)
     try:
         emu = Emulator(a.port, a.fmu, a.plant, _parameters(a.scenario, a.set), loss=a.loss, loss_in=a.loss_in,

@@ -8,11 +8,15 @@ watchdogs long, except in the tests that are about them; the one wall-clock boun
 from __future__ import annotations
 
 import math
+import random
+import re
 import signal
 import socket
 import subprocess
+import sys
 import threading
 import time
+import zipfile
 
 import pytest
 
@@ -21,7 +25,7 @@ from cosim.aliases import expand_for_fmu
 from cosim.fmu_block import FMUBlock
 from hardware.client import FAILED, MISSED, OK, RigClient, RigClientError
 from hardware.contract import rig_channels
-from hardware.emulator import Emulator
+from hardware.emulator import Emulator, EmulatorError
 from test_hardware_protocol import decode_doc, doc_examples, frame_bytes
 
 PARAMS = {"line_length": 10.0, "p_initial_a": 4.5e5, "p_initial_b": 4.76e5}  # the operating point of scenarios/turkseven_*.toml
@@ -400,8 +404,6 @@ def test_the_daq_stub_serves_sessions_with_every_channel_invalid():
 # --- start-up: refused before "ready" with the server's and the plant's own words (exit status 2) ----------------
 
 def _unzipped(tmp_path, name="actuator"):
-    import zipfile
-
     d = tmp_path / "unzipped"
     with zipfile.ZipFile(fmu(name)) as z:
         z.extractall(d)
@@ -409,8 +411,6 @@ def _unzipped(tmp_path, name="actuator"):
 
 
 def _zipped(d, path):
-    import zipfile
-
     with zipfile.ZipFile(path, "w") as z:
         for f in sorted(d.rglob("*")):
             z.write(f, f.relative_to(d).as_posix())
@@ -429,7 +429,7 @@ def test_a_refused_option_is_reported_in_the_servers_words_every_time(kwargs, sa
     for _ in range(5):  # the lost message was a race: each of these runs lost it with probability ~1/2
         emu = Emulator(**kwargs)
         try:
-            with pytest.raises(Exception) as raised:
+            with pytest.raises(EmulatorError) as raised:
                 emu.start()
         finally:
             emu.close()
@@ -439,11 +439,9 @@ def test_a_refused_option_is_reported_in_the_servers_words_every_time(kwargs, sa
 
 
 def test_the_command_line_exits_with_status_2_for_a_refused_argument():
-    import sys
-
     for args, said in ((["--port", "70000"], "--port = 70000 is not a number in [0, 65535]"),
-                       (["--port", "0", "--report-s", "nan"], "--report-s: got nan; expected a finite number of s"),
-                       (["--port", "0", "--report-s", "-5"], "--report-s: got -5; expected a finite number of s")):
+                       (["--port", "0", "--report-s", "nan"], "--report-s: got nan; expected a finite number >= 0"),
+                       (["--port", "0", "--report-s", "-5"], "--report-s: got -5; expected a finite number >= 0")):
         r = subprocess.run([sys.executable, "-m", "hardware.emulator", *args], capture_output=True, text=True,
                            timeout=60)
         assert r.returncode == 2 and said in r.stderr, r.stderr
@@ -464,8 +462,6 @@ def test_a_corrupt_plant_binary_names_the_binary(tmp_path):
     an ld.so assertion). The binary check of cosim (cosim.binary_check) may learn to catch it (a ValueError
     then); until then the server's last word says it was loading the binary, and the error names the FMU, the
     binary and how the server died."""
-    import random
-
     d = _unzipped(tmp_path)
     so = d / "binaries" / "linux64" / "actuator.so"
     data = bytearray(so.read_bytes())
@@ -473,8 +469,6 @@ def test_a_corrupt_plant_binary_names_the_binary(tmp_path):
     data[8192:] = bytes(rng.randrange(256) for _ in range(len(data) - 8192))
     so.write_bytes(bytes(data))
     bad = _zipped(d, tmp_path / "corrupt.fmu")
-    from hardware.emulator import EmulatorError
-
     with pytest.raises((ValueError, EmulatorError)) as raised:
         emu = Emulator(fmu=bad)
         try:
@@ -497,7 +491,7 @@ def test_a_plant_parameter_the_fmu_refuses_stops_the_start_with_the_fmus_whole_m
     by the first client, and the message is the FMU's, whole."""
     emu = Emulator(parameters=parameters)
     try:
-        with pytest.raises(Exception) as raised:
+        with pytest.raises(EmulatorError) as raised:
             emu.start()
     finally:
         emu.close()
@@ -509,14 +503,12 @@ def test_a_plant_fmu_whose_guid_its_binary_does_not_know_stops_the_start(tmp_pat
     d = _unzipped(tmp_path)
     md = d / "modelDescription.xml"
     text = md.read_text()
-    import re
-
     guid = re.search(r'guid="(\{[^"]+\})"', text).group(1)
     wrong = "{00000000-0000-0000-0000-000000000000}"
     md.write_text(text.replace(guid, wrong))
     emu = Emulator(fmu=_zipped(d, tmp_path / "wrong_guid.fmu"))
     try:
-        with pytest.raises(Exception) as raised:
+        with pytest.raises(EmulatorError) as raised:
             emu.start()
     finally:
         emu.close()
