@@ -42,7 +42,7 @@ from typing import Any, Mapping
 
 import fmpy
 
-from cosim.binary_check import BinaryError, check_shared_library
+from cosim.binary_check import BinaryError, check_shared_library, probe_load
 from cosim.contracts import load_contract
 
 from .contract import REPO, rig_channels
@@ -158,8 +158,9 @@ class Emulator:
         try:
             self.fmu = Path(fmu)
             self.binary = plant_binary(self._unzipdir).relative_to(self._unzipdir)  # as in the FMU's zip
-            try:  # the server would die of SIGBUS (truncated) or in ld.so (corrupt) without a word
+            try:  # the server would die of SIGBUS (truncated) or in dlopen (corrupt) without a word
                 check_shared_library(Path(self._unzipdir) / self.binary)
+                probe_load(Path(self._unzipdir) / self.binary)
             except BinaryError as e:
                 raise ValueError(f"the plant FMU {fmu}: {self.binary} {e} (rebuild or replace the FMU)") from None
             self.args = [str(server), "--port", str(port), "--watchdog-periods", str(watchdog_periods),

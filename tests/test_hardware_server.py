@@ -457,11 +457,12 @@ def test_a_truncated_plant_binary_is_named_before_the_server_starts(tmp_path):
         Emulator(fmu=bad)
 
 
-def test_a_corrupt_plant_binary_names_the_binary(tmp_path):
-    """Random bytes after the first 8 KiB, same size: the ELF headers pass, dlopen crashes the server (SIGSEGV or
-    an ld.so assertion). The binary check of cosim (cosim.binary_check) may learn to catch it (a ValueError
-    then); until then the server's last word says it was loading the binary, and the error names the FMU, the
-    binary and how the server died."""
+@pytest.mark.parametrize("probe", [True, False], ids=["probed", "crash in the server"])
+def test_a_corrupt_plant_binary_names_the_binary(tmp_path, monkeypatch, probe):
+    """Random bytes after the first 8 KiB, same size: the ELF headers pass, dlopen crashes (SIGSEGV or an ld.so
+    assertion). cosim.binary_check's load probe finds it before the server starts (a ValueError); should a binary
+    pass the probe and still kill the server in dlopen, the server's last word says it was loading the binary,
+    and the error names the FMU, the binary and how the server died."""
     d = _unzipped(tmp_path)
     so = d / "binaries" / "linux64" / "actuator.so"
     data = bytearray(so.read_bytes())
@@ -469,7 +470,9 @@ def test_a_corrupt_plant_binary_names_the_binary(tmp_path):
     data[8192:] = bytes(rng.randrange(256) for _ in range(len(data) - 8192))
     so.write_bytes(bytes(data))
     bad = _zipped(d, tmp_path / "corrupt.fmu")
-    with pytest.raises((ValueError, EmulatorError)) as raised:
+    if not probe:
+        monkeypatch.setattr("hardware.emulator.probe_load", lambda path: None)
+    with pytest.raises(ValueError if probe else EmulatorError) as raised:
         emu = Emulator(fmu=bad)
         try:
             emu.start()
