@@ -47,7 +47,18 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 __all__ = ["Tolerance", "CompareError", "SignalResult", "Comparison", "tube_bounds", "compare_signal",
-           "compare_traces", "read_trace", "load_tolerances", "plot_comparison", "main"]
+           "compare_traces", "read_trace", "load_tolerances", "plot_comparison", "check_file_path", "main"]
+
+
+def _shown(value) -> str:
+    """A value for a message: numbers (numpy's too) as plain Python floats, ``0.008`` not ``np.float64(0.008)``."""
+    if isinstance(value, (bool, np.bool_)):
+        return repr(bool(value))
+    if isinstance(value, (int, np.integer)):
+        return repr(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return repr(value)
 
 
 @dataclass(frozen=True)
@@ -64,7 +75,7 @@ class Tolerance:
         for name in ("value_rel", "value_abs", "time_rel", "time_abs"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise CompareError(f"tolerance {name} = {v!r} must be a finite number >= 0")
+                raise CompareError(f"tolerance {name} = {_shown(v)} must be a finite number >= 0")
 
     def sizes(self, t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
         """(dt, dy) for the reference samples t (s), y; never zero (1e-15 of the scale at least)."""
@@ -222,7 +233,7 @@ def compare_signal(name: str, t_ref, y_ref, t_run, y_run, tolerance: Tolerance =
     bad = ~np.isfinite(y_ref) | ~np.isfinite(t_ref)
     if bad.any():
         k = int(np.argmax(bad))
-        raise CompareError(f"{name}: the reference is not finite at sample {k + 1} (t = {t_ref[k]!r} s)")
+        raise CompareError(f"{name}: the reference is not finite at sample {k + 1} (t = {_shown(t_ref[k])} s)")
     if np.any(np.diff(t_ref) < 0):
         raise CompareError(f"{name}: the reference's time is not non-decreasing")
     dt, dy = tolerance.sizes(t_ref, y_ref)
@@ -248,7 +259,7 @@ def compare_signal(name: str, t_ref, y_ref, t_run, y_run, tolerance: Tolerance =
         return replace(res, ok=False, points_checked=int(inside_range.sum()), points_outside=int(nonfinite.sum()),
                        first_outside=float(t_run[k]), worst_time=float(t_run[k]), excess=math.inf,
                        ratio=math.inf, worst_beyond=math.inf,
-                       problem=f"the run is {y_run[k]} at t = {t_run[k]:.6g} s "
+                       problem=f"the run is {_shown(y_run[k])} at t = {t_run[k]:.6g} s "
                                f"({int((nonfinite & inside_range).sum())} non-finite samples)")
     # check at the run's samples in the reference's range and at the reference's samples (run interpolated)
     times = np.union1d(t_run[inside_range], t_ref)
@@ -391,10 +402,35 @@ def plot_comparison(result: Comparison, path: str | os.PathLike, reference: pd.D
     fig.tight_layout()
     path = Path(path)
     tmp = path.with_name(f".{path.name}.part")
-    fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        fig.savefig(tmp, dpi=110, format="png")
+        os.replace(tmp, path)
+    finally:  # a failed write (a directory at path, a full disk) leaves no temporary behind
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
     return path
+
+
+def check_file_path(path: str | os.PathLike, what: str, make_parents: bool = False) -> Path:
+    """``path`` of a file to be written, as a Path; CompareError (a ValueError) naming ``what`` (the option) when
+    it is empty or a directory, or when its directory is missing (``make_parents``: when it lies under a file) or
+    not writable.  Checked before any work, so that a bad path costs nothing."""
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise CompareError(f"{what}: empty path; give the file to write")
+    p = Path(text)
+    if p.is_dir():
+        raise CompareError(f"{what} {p}: is a directory; give a file name in it, e.g. {p / 'out.png'}")
+    parent = p.absolute().parent
+    if make_parents:  # the nearest that exists (the root does)
+        parent = next(d for d in p.absolute().parents if d.exists())
+    if not parent.exists():
+        raise CompareError(f"{what} {p}: the directory {parent} does not exist")
+    if not parent.is_dir():
+        raise CompareError(f"{what} {p}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise CompareError(f"{what} {p}: cannot write in {parent}")
+    return p
 
 
 def _value_abs(text: str) -> tuple[str, float]:
@@ -443,6 +479,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    "signals; every signal when none failed)")
     args = p.parse_args(argv)
     try:
+        if args.plot is not None:
+            check_file_path(args.plot, "--plot")
         tol = load_tolerances(args.tolerances) if args.tolerances else {"*": Tolerance()}
         if args.value_rel is not None:
             tol = {k: replace(v, value_rel=args.value_rel) for k, v in tol.items()}
@@ -461,8 +499,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(result.report())
-    if args.plot:
-        plot_comparison(result, args.plot, ref, run)
+    if args.plot is not None:
+        try:
+            plot_comparison(result, args.plot, ref, run)
+        except OSError as e:
+            print(f"error: --plot {args.plot}: cannot write: {e.strerror or e}", file=sys.stderr)
+            return 2
         print(f"wrote {args.plot}", file=sys.stderr)
     n_bad = len(result.failed)
     print(f"{'PASS' if result.ok else 'FAIL'}: {len(result.signals) - n_bad} of {len(result.signals)} signals "

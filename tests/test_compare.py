@@ -196,3 +196,59 @@ def test_tolerance_sizes_are_the_larger_of_relative_and_absolute():
     assert Tolerance(value_rel=0.1, value_abs=1.0, time_rel=0.01, time_abs=0.5).sizes(t, y) == (0.5, 1.0)
     with pytest.raises(CompareError, match="time_abs = -1 must be a finite number >= 0"):
         Tolerance(time_abs=-1)
+
+
+def _files(directory) -> list[str]:
+    return sorted(p.name for p in directory.rglob("*"))
+
+
+@pytest.mark.parametrize("where, words", [
+    ("dir", ["is a directory"]),
+    ("missing/x.png", ["the directory", "missing", "does not exist"]),
+    ("afile/x.png", ["afile is a file, not a directory"]),
+    ("", ["empty path"]),
+])
+def test_cli_plot_path_is_checked_before_comparing(tmp_path, where, words):
+    """Issue 9: --plot DIR was an IsADirectoryError traceback after the comparison, leaving a 507 kB .DIR.part;
+    a missing directory a FileNotFoundError traceback; --plot '' silently ignored."""
+    ref, run = tmp_path / "ref.csv", tmp_path / "run.csv"
+    write_csv(REF, ref)
+    write_csv(REF, run)
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "afile").write_text("a file")
+    before = _files(tmp_path)
+    plot = tmp_path / where if where else ""
+    r = run_cli(ref, run, "--plot", plot)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("error: --plot"), r.stderr
+    assert all(w in r.stderr for w in words), r.stderr
+    assert r.stdout == ""  # refused before the comparison
+    assert _files(tmp_path) == before  # nothing written, no temporary
+
+
+def test_failed_plot_write_leaves_no_temporary(tmp_path):
+    """The PNG is written to a temporary and renamed; when the rename fails the temporary is removed."""
+    from cosim.compare import plot_comparison
+
+    target = tmp_path / "k"
+    target.mkdir()
+    (target / "inside").write_text("x")  # a non-empty directory: os.replace cannot put a file there
+    with pytest.raises(OSError):
+        plot_comparison(compare_traces(REF, REF), target, REF, REF)
+    assert _files(tmp_path) == ["inside", "k"]
+
+
+def test_messages_show_plain_numbers(tmp_path):
+    """Issue 9: `(t = np.float64(0.008) s)`; numbers in messages are plain floats, numpy's too."""
+    bad = REF.copy()
+    bad.iloc[4, 0] = np.nan
+    ref, run = tmp_path / "ref.csv", tmp_path / "run.csv"
+    write_csv(bad, ref)
+    write_csv(REF, run)
+    r = run_cli(ref, run)
+    assert r.returncode == 2 and "not finite at sample 5 (t = 0.008 s)" in r.stderr and "np." not in r.stderr
+    res = compare_signal("F", T, REF["F"].to_numpy(), T, bad["F"].to_numpy())
+    assert res.message() == "F: the run is nan at t = 0.008 s (1 non-finite samples)"
+    with pytest.raises(CompareError) as e:
+        Tolerance(value_rel=np.float64(-0.5))
+    assert str(e.value) == "tolerance value_rel = -0.5 must be a finite number >= 0"
