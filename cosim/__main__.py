@@ -3,15 +3,19 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 from pathlib import Path
 
 
 def _floats(text: str) -> list[float]:
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+        values = [math.nan]
+    if not all(math.isfinite(v) for v in values):  # nan, inf: refused here, before numpy warns about them
+        raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers, got {text!r}")
+    return values
 
 
 def _jobs(text: str) -> int:
@@ -46,12 +50,27 @@ def freqresp(args) -> int:
     if args.line_model not in (0, 1):
         raise ValueError(f"--line-model = {args.line_model} is not allowed; allowed: 0 (steady, isothermal), "
                          "1 (unsteady friction and heat transfer)")
+    segments = fr.line_variable("line_segments")
+    if not segments.min <= args.segments <= segments.max:
+        raise ValueError(f"--segments = {args.segments} is outside the allowed range [{segments.min:g}, "
+                         f"{segments.max:g}] (the line FMU's line_segments)")
     if args.grid:
+        if args.out is not None:
+            from .result_dir import check_output_path
+
+            check_output_path(args.out)
         return freqresp_grid(args)
     missing = [name for name, value in (("--line-length", args.line_length), ("--end-volume", args.end_volume),
                                         ("--frequencies", args.frequencies)) if value is None]
     if missing:
         raise ValueError(f"{', '.join(missing)} required (or --grid)")
+    if not args.frequencies or not all(f > 0 for f in args.frequencies):
+        raise ValueError(f"--frequencies = {','.join(f'{f:g}' for f in args.frequencies) or 'none'}: expected one or more "
+                         "frequencies > 0 Hz")
+    if args.out is not None:
+        from .compare import check_file_path
+
+        check_file_path(args.out, "--out", make_parents=True)
     df = fr.line_volume_response(args.frequencies, args.line_length, args.line_diameter, args.end_volume,
                                  args.pressure, segments=args.segments, temperature=args.temperature,
                                  end_polytropic_exponent=args.end_exponent, line_model=args.line_model)

@@ -32,8 +32,8 @@ def line_volume_response(frequency_hz, line_length: float, line_diameter: float,
     Returns a DataFrame with frequency_hz, gain, phase_deg, bt_gain, bt_phase_deg.
     """
     f = np.asarray(frequency_hz, dtype=float)
-    if f.ndim != 1 or f.size == 0 or np.any(f <= 0):
-        raise ValueError(f"frequencies must be a non-empty list of positive values in Hz, got {frequency_hz!r}")
+    if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f) & (f > 0)):
+        raise ValueError(f"frequencies must be a non-empty list of finite values > 0 Hz, got {f.tolist()}")
     if not 1e3 <= pressure <= 2e6:
         raise ValueError(f"pressure = {pressure:g} Pa is outside the allowed range [1000, 2e+06] Pa (abs)")
     if not end_volume >= 0:
@@ -62,6 +62,14 @@ def line_volume_response(frequency_hz, line_length: float, line_diameter: float,
     bt_gain, bt_phase = bergh_tijdeman.gain_phase(bt)
     return pd.DataFrame({"frequency_hz": f, "gain": gain, "phase_deg": phase, "bt_gain": bt_gain,
                          "bt_phase_deg": bt_phase})
+
+
+def line_variable(name: str, fmu_dir: Path = FMU_DIR):
+    """A variable of the line FMU's model description (a :class:`cosim.fmu_description.PlantVariable`: its range,
+    unit, start value)."""
+    from .fmu_description import plant_variables
+
+    return plant_variables(fmu_dir / "line.fmu")[name]
 
 
 def linearize_line(line_length: float, line_diameter: float, pressure: float, segments: int = 24,

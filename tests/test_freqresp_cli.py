@@ -1,4 +1,5 @@
 """The frequency-response command: CSV columns, plot, blocked end, line model, and errors that name the parameter."""
+import os
 import subprocess
 import sys
 
@@ -40,7 +41,7 @@ def test_freqresp_rejects_bad_input_by_name(tmp_path):
     r = run("--line-length", "10", "--end-volume", "2e-5", "--segments", "100", "--frequencies", "1",
             "--out", str(tmp_path / "x.csv"))
     assert r.returncode == 2
-    assert "line_segments = 100 is outside the allowed range [1, 64]" in r.stderr
+    assert "--segments = 100 is outside the allowed range [1, 64]" in r.stderr
     assert not (tmp_path / "x.csv").exists()
     r = run("--line-length", "-3", "--end-volume", "2e-5", "--frequencies", "1")
     assert r.returncode == 2 and "--line-length" in r.stderr
@@ -65,3 +66,44 @@ def test_freqresp_rejects_unknown_line_model():
 def test_freqresp_needs_the_case_or_grid():
     r = run("--end-volume", "2e-5", "--frequencies", "1")
     assert r.returncode == 2 and "--line-length" in r.stderr and "--grid" in r.stderr
+
+
+def _one_error_line(r, *words):
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "Warning" not in r.stderr, r.stderr
+    errors = [line for line in r.stderr.splitlines() if "error:" in line]
+    assert len(errors) == 1 and all(w in errors[0] for w in words), r.stderr
+    return errors[0]
+
+
+def test_freqresp_empty_out_is_refused(tmp_path):
+    """Issue 9: `--out ''` was accepted (exit 0, nothing written); refused naming --out, as `cosim run` does."""
+    r = subprocess.run([sys.executable, "-m", "cosim", "freqresp", "--line-length", "2", "--end-volume", "0",
+                        "--frequencies", "1", "--out", ""], capture_output=True, text=True, cwd=tmp_path,
+                       timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    _one_error_line(r, "--out", "empty path")
+    assert r.stdout == "" and list(tmp_path.iterdir()) == []
+    (tmp_path / "adir").mkdir()
+    _one_error_line(run("--line-length", "2", "--end-volume", "0", "--frequencies", "1", "--out",
+                        str(tmp_path / "adir")), f"--out {tmp_path / 'adir'}", "is a directory")
+    _one_error_line(run("--grid", "--out", ""), "--out", "empty path")
+
+
+@pytest.mark.parametrize("text", ["nan", "1,inf", "-inf"])
+def test_freqresp_non_finite_frequency_names_the_option(text):
+    """Issue 9: `--frequencies nan` printed numpy RuntimeWarnings, then `... got np.float64(nan)`."""
+    line = _one_error_line(run("--line-length", "2", "--end-volume", "0", f"--frequencies={text}"),
+                           "--frequencies", repr(text), "finite")
+    assert "np." not in line
+
+
+def test_freqresp_frequencies_must_be_positive():
+    _one_error_line(run("--line-length", "2", "--end-volume", "0", "--frequencies", "1,-2"),
+                    "--frequencies = 1,-2", "> 0 Hz")
+
+
+@pytest.mark.parametrize("segments", ["0", "65"])
+def test_freqresp_segments_names_the_option(segments):
+    """Issue 9: `--segments 0` was blamed on the FMU's `line_segments`."""
+    line = _one_error_line(run("--line-length", "2", "--end-volume", "0", "--frequencies", "1", "--segments",
+                               segments), f"--segments = {segments} is outside the allowed range [1, 64]")
+    assert line.startswith("error: --segments")
