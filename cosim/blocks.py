@@ -399,8 +399,9 @@ class TableReference(Block):
                  unit: str = "", sample_time: float | None = None) -> "TableReference":
         """Load from a CSV file with a header row naming ``time_column`` (s) and ``value_column``.
 
-        Every cell of the two columns must be a finite number: ValueError names the file, the row (1 = the first
-        after the header), its line in the file and the column otherwise.
+        Every cell of the two columns must be a finite number and the times strictly increasing: ValueError names
+        the file, the row (1 = the first after the header), its line in the file and the column otherwise
+        (:func:`read_table`).
         """
         times, values = read_table(path, (time_column, value_column))
         return cls(times, values, unit=unit, sample_time=sample_time)
@@ -420,10 +421,12 @@ class TableReference(Block):
 
 
 def read_table(path: str | PathLike, columns: Sequence[str]) -> tuple[np.ndarray, ...]:
-    """The named columns of a CSV file with a header row, as float arrays; every cell a finite number.
+    """The named columns of a CSV file with a header row, as float arrays; every cell a finite number, and the
+    first column (the abscissa: time) strictly increasing.
 
     Raises ValueError naming the file, the row and line, and the column of the first cell that is empty, not a
-    number, NaN or infinite, and for a missing column or an unreadable file.
+    number, NaN or infinite, or not above the one before it in the first column; and for a missing column or an
+    unreadable file.
     """
     try:
         with open(path, newline="", encoding="utf-8") as f:
@@ -449,5 +452,8 @@ def read_table(path: str | PathLike, columns: Sequence[str]) -> tuple[np.ndarray
                 raise ValueError(f"{where}: {text!r} is not a number") from None
             if not math.isfinite(x):
                 raise ValueError(f"{where}: {text} is not a finite number (NaN and infinity are refused)")
+            if j == 0 and r > 0 and not x > out[0][r - 1]:
+                raise ValueError(f"{where}: {text} is not above the row before ({out[0][r - 1]:g}); the {c!r} "
+                                 "column must be strictly increasing")
             out[j][r] = x
     return tuple(out)

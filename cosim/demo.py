@@ -19,6 +19,7 @@ scenario error.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import math
@@ -29,14 +30,16 @@ from typing import Any, Mapping, Sequence
 
 from .checking import ScenarioError
 from .contracts import load_contract
+from .controller_factory import make_controller
 from .fmu_block import FMULoadError
+from .loop import _controller as build_controller  # the run's own controller construction and error keys
 from .overrides import parse_override
 from .result_dir import OutputError, check_output_path
-from .scenario import REPO
+from .scenario import REPO, Scenario
 from .signals import trace_signals
 from .sweep_file import SweepError, sweep_from_dict
 
-__all__ = ["BASE", "CASES", "RUNS", "format_metrics", "format_table", "main"]
+__all__ = ["BASE", "CASES", "RUNS", "check_controllers", "format_metrics", "format_table", "main"]
 
 BASE = "scenarios/turkseven_mss.toml"
 """The demo's base scenario (relative to the repository); turkseven_smc.toml differs from it only in the controller."""
@@ -164,6 +167,13 @@ def demo_sweep(overrides: Sequence[str] = ()):
     return sweep_from_dict(data, REPO, "demo")
 
 
+def check_controllers(scenarios: Sequence[Scenario]) -> None:
+    """Build each scenario's controller as its run will: a controller's refusal (a ``--set step`` below its
+    sample-time range, a gain out of range) is the ScenarioError ``cosim run`` gives, before any case runs."""
+    for sc in scenarios:
+        build_controller(sc, functools.partial(make_controller, sc.plant_name))
+
+
 def main(out: str | os.PathLike = "out", jobs: int | None = None, overrides: Sequence[str] = ()) -> int:
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         print(f"error: --jobs must be a whole number >= 1, got {jobs!r}", file=sys.stderr)
@@ -173,7 +183,7 @@ def main(out: str | os.PathLike = "out", jobs: int | None = None, overrides: Seq
     try:
         out = check_output_path(out)
         sweep = demo_sweep(overrides)
-        sweep.scenarios()  # every case checked before any runs
+        check_controllers(sweep.scenarios())  # every case checked before any runs
         jobs = jobs or min(len(CASES), os.cpu_count() or 1)
         print(f"demo: {len(CASES)} runs into {out}/ ({jobs} in parallel)", file=sys.stderr)
         df = run_sweep(sweep, out, workers=jobs, traces=True, plots=True, rerun=True, progress=False)

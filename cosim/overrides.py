@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 import re
 from typing import Any, Mapping, Sequence
 
@@ -28,6 +29,11 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ScenarioError("", f"--set {text!r}: expected KEY=VALUE", "--set")
     key, _, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
+    bad = next((i for i, ch in enumerate(text) if "\udc80" <= ch <= "\udcff"), None)
+    if bad is not None:  # a byte the command line could not decode (Python keeps it as a lone surrogate)
+        shown = os.fsencode(key).decode("utf-8", "backslashreplace")
+        raise ScenarioError(shown, f"not UTF-8 text (byte 0x{ord(text[bad]) - 0xdc00:02x} at offset "
+                                   f"{len(os.fsencode(text[:bad]))} of the argument); a scenario is UTF-8", "--set")
     if not key or any(not part for part in key.split(".")):
         raise ScenarioError(key, f"--set {text!r}: bad key", "--set")
     if raw == "":
@@ -81,6 +87,10 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str | tuple[str
                                          f"{close_matches(parts[0], [*TOP_KEYS, *params])}", "--set")
             parts = ["plant", "parameters", parts[0]]
         elif len(parts) == 2 and parts[0] == "plant" and parts[1] not in PLANT_KEYS:
+            params = _plant_parameter_names(data)
+            if params is not None and parts[1] not in params:  # a typo of a [plant] key or of a parameter
+                raise ScenarioError(key, f"unknown key in [plant], nor a parameter of the plant FMU"
+                                         f"{close_matches(parts[1], [*PLANT_KEYS, *params])}", "--set")
             parts = ["plant", "parameters", parts[1]]
         if parts[0] not in TOP_KEYS:
             raise ScenarioError(key, f"unknown key{close_matches(parts[0], TOP_KEYS)}", "--set")

@@ -351,3 +351,74 @@ def test_demo_jobs_must_be_positive(tmp_path, jobs):
     p = cosim("demo", "--jobs", jobs, "--out", tmp_path / "out")
     assert p.returncode == 2 and "--jobs" in p.stderr and jobs in p.stderr, p.stderr
     assert "Traceback" not in p.stderr and not (tmp_path / "out").exists()
+
+
+def test_demo_refuses_a_bad_step_before_running_as_run_does(tmp_path):
+    """Issue 9: `demo --set step=1e-9` ran all four cases as FAILED and wrote them, exit 1; `run` refuses it (2)."""
+    out = tmp_path / "out"
+    demo = cosim("demo", "--set", "step=1e-9", "--out", out)
+    line = assert_one_line_refusal(demo, "--set: step:", "sample_time = 1e-09 s is outside the valid range")
+    assert not out.exists()
+    run = cosim("run", "scenarios/turkseven_smc.toml", "--out", tmp_path / "o", "--set", "step=1e-9")
+    assert assert_one_line_refusal(run) == line  # the demo's first case is the SMC's
+
+
+@pytest.mark.parametrize("times, row", [(("0", "0.2", "0.1"), 3), (("0", "0.1", "0.1"), 3), (("0.1", "0"), 2)])
+def test_csv_reference_with_times_not_increasing_is_refused(tmp_path, scenario, times, row):
+    """Issue 9: `TableReference: times must be finite and strictly increasing`, with no file, row or column."""
+    ref = tmp_path / "ref.csv"
+    ref.write_text("time,value\n" + "".join(f"{t},{i}\n" for i, t in enumerate(times)))
+    p = cosim("run", scenario, "--out", tmp_path / "o", "--set", "reference.type=csv", "--set",
+              f'reference.path="{ref}"')
+    assert_one_line_refusal(p, "reference.path", str(ref), f"row {row} (line {row + 1})", "column 'time'",
+                            f"{times[row - 1]} is not above the row before", "strictly increasing")
+    assert not (tmp_path / "o").exists()
+
+
+def test_set_typo_of_a_plant_key_gets_the_files_answer(tmp_path, scenario):
+    """Issue 9: `--set plant.adress=...` was blamed on plant.parameters.adress (no such FMU parameter), while the
+    same typo in the file gets `did you mean 'address'?`."""
+    typo = tmp_path / "typo.toml"
+    typo.write_text(SCENARIO.replace("[plant]\n", '[plant]\nadress = "127.0.0.1:5000"\n'))
+    in_file = assert_one_line_refusal(cosim("run", typo, "--out", tmp_path / "o"), f"{typo}: plant.adress: ")
+    by_set = assert_one_line_refusal(cosim("run", scenario, "--out", tmp_path / "o", "--set",
+                                           "plant.adress=127.0.0.1:5000"), "error: --set: plant.adress: ")
+    for line in (in_file, by_set):
+        assert "unknown key in [plant]" in line and line.endswith("did you mean 'address'?"), line
+    assert "parameters" not in by_set
+    line = assert_one_line_refusal(cosim("run", scenario, "--out", tmp_path / "o", "--set", "plant.line_lenght=3"),
+                                   "error: --set: plant.line_lenght: ")
+    assert "did you mean 'line_length'" in line  # a typo of a parameter: the parameter offered
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("sets, expected", [
+    (["plant.kind=rig"], 'error: --set: plant.address: required for plant.kind = "rig"'),
+    (["plant.kind=rig", "plant.address=50555"], "error: --set: plant.address: expected a string, got integer 50555"),
+])
+def test_set_rig_address_one_clean_message(tmp_path, scenario, sets, expected):
+    """Issue 9: `--set plant.kind=rig` without an address blamed the scenario file and said the key twice;
+    `--set plant.address=50555` said `--set: plant.address:` twice."""
+    args = [a for s in sets for a in ("--set", s)]
+    line = assert_one_line_refusal(cosim("run", scenario, "--out", tmp_path / "o", *args))
+    assert line.startswith(expected) and line.count("plant.address") == 1 and line.count("--set") == 1, line
+    assert str(scenario) not in line
+
+
+def test_rig_without_an_address_in_the_file_blames_the_file(tmp_path):
+    rig = tmp_path / "rig.toml"
+    rig.write_text(SCENARIO.replace("[plant]\n", '[plant]\nkind = "rig"\n'))
+    line = assert_one_line_refusal(cosim("run", rig, "--out", tmp_path / "o"))
+    assert line.startswith(f'error: {rig}: plant.address: required for plant.kind = "rig"'), line
+
+
+def test_set_with_a_non_utf8_byte_names_set_and_the_key(tmp_path, scenario):
+    """Issue 9: `--set $'name="\\xff"'` gave `'utf-8' codec can't encode character '\\udcff'`, no key named."""
+    arg = os.fsdecode(b'name="\xff"')  # the byte as the command line hands it to Python
+    p = cosim("run", scenario, "--out", tmp_path / "o", "--set", arg)
+    line = assert_one_line_refusal(p, "error: --set: name: ", "not UTF-8", "0xff")
+    assert "codec" not in line
+    assert not (tmp_path / "o").exists()
+    p = cosim("demo", "--out", tmp_path / "d", "--set", arg)
+    assert_one_line_refusal(p, "--set: name: ", "not UTF-8", "0xff")
+    assert not (tmp_path / "d").exists()
