@@ -68,7 +68,7 @@ def freqresp(args) -> int:
         raise ValueError(f"--frequencies = {','.join(f'{f:g}' for f in args.frequencies) or 'none'}: expected one or more "
                          "frequencies > 0 Hz")
     if args.out is not None:
-        from .compare import check_file_path
+        from .result_dir import check_file_path
 
         check_file_path(args.out, "--out", make_parents=True)
     df = fr.line_volume_response(args.frequencies, args.line_length, args.line_diameter, args.end_volume,

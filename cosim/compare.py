@@ -41,13 +41,15 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from .result_dir import OutputError, check_file_path
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 __all__ = ["Tolerance", "CompareError", "SignalResult", "Comparison", "tube_bounds", "compare_signal",
-           "compare_traces", "read_trace", "load_tolerances", "plot_comparison", "check_file_path", "main"]
+           "compare_traces", "read_trace", "load_tolerances", "plot_comparison", "main"]
 
 
 def _shown(value) -> str:
@@ -411,28 +413,6 @@ def plot_comparison(result: Comparison, path: str | os.PathLike, reference: pd.D
     return path
 
 
-def check_file_path(path: str | os.PathLike, what: str, make_parents: bool = False) -> Path:
-    """``path`` of a file to be written, as a Path; CompareError (a ValueError) naming ``what`` (the option) when
-    it is empty or a directory, or when its directory is missing (``make_parents``: when it lies under a file) or
-    not writable.  Checked before any work, so that a bad path costs nothing."""
-    text = os.fspath(path)
-    if not str(text).strip():
-        raise CompareError(f"{what}: empty path; give the file to write")
-    p = Path(text)
-    if p.is_dir():
-        raise CompareError(f"{what} {p}: is a directory; give a file name in it, e.g. {p / 'out.png'}")
-    parent = p.absolute().parent
-    if make_parents:  # the nearest that exists (the root does)
-        parent = next(d for d in p.absolute().parents if d.exists())
-    if not parent.exists():
-        raise CompareError(f"{what} {p}: the directory {parent} does not exist")
-    if not parent.is_dir():
-        raise CompareError(f"{what} {p}: {parent} is a file, not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise CompareError(f"{what} {p}: cannot write in {parent}")
-    return p
-
-
 def _value_abs(text: str) -> tuple[str, float]:
     """``VALUE`` (every signal, name "*") or ``SIGNAL=VALUE``; VALUE >= 0 in the signal's unit."""
     name, sep, value = text.rpartition("=")
@@ -480,7 +460,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         if args.plot is not None:
-            check_file_path(args.plot, "--plot")
+            try:
+                check_file_path(args.plot, "--plot")
+            except OutputError as e:
+                raise CompareError(str(e)) from None
         tol = load_tolerances(args.tolerances) if args.tolerances else {"*": Tolerance()}
         if args.value_rel is not None:
             tol = {k: replace(v, value_rel=args.value_rel) for k, v in tol.items()}

@@ -32,7 +32,7 @@ from .checking import ScenarioError
 from .contracts import load_contract
 from .controller_factory import make_controller
 from .fmu_block import FMULoadError
-from .loop import _controller as build_controller  # the run's own controller construction and error keys
+from .loop import build_controller  # the run's own controller construction and error keys
 from .overrides import parse_override
 from .result_dir import OutputError, check_output_path
 from .scenario import REPO, Scenario

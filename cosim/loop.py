@@ -47,7 +47,7 @@ from .scenario import Scenario, task_keys_of
 from .sensors import Sensors
 from .signals import CONTROLLER_BLOCK, DISTURBANCE_BLOCK, PLANT_BLOCK, REFERENCE_BLOCK, SENSOR_BLOCK
 
-__all__ = ["Loop", "PlantMismatch", "build_loop"]
+__all__ = ["Loop", "PlantMismatch", "build_controller", "build_loop"]
 
 
 class PlantMismatch(ValueError):
@@ -85,7 +85,7 @@ def _controller_gains(block: Block, given: Mapping[str, Any] | None) -> dict[str
     return out
 
 
-def _controller(sc: Scenario, factory: ControllerFactory) -> Block:
+def build_controller(sc: Scenario, factory: ControllerFactory) -> Block:
     extra = {"task": dict(sc.task)} if task_keys_of(sc.contract, sc.controller_kind) else {}
     try:
         ctrl = factory(sc.controller_kind, sc.controller_plant_dict(),
@@ -159,7 +159,7 @@ def build_loop(sc: Scenario, controller_factory: ControllerFactory, log_callback
         FMUError: the plant FMU fails to initialize (bad parameter combination).
     """
     contract = sc.contract
-    ctrl = _controller(sc, controller_factory)
+    ctrl = build_controller(sc, controller_factory)
     channels = _channels(sc, ctrl)
     kinds = {n: v.kind for n, v in plant_variables(sc.plant_fmu).items()}
     real_rec = [n for n in sc.record_plant if kinds[n] == "Real"]

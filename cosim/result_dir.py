@@ -41,8 +41,8 @@ try:
 except ImportError:  # not POSIX: no locking
     fcntl = None
 
-__all__ = ["OutputError", "OutputBusy", "RESULT_MARKER", "check_output_path", "check_replaceable", "is_result",
-           "ResultDir", "swap_in"]
+__all__ = ["OutputError", "OutputBusy", "RESULT_MARKER", "check_output_path", "check_file_path", "check_replaceable",
+           "is_result", "ResultDir", "swap_in"]
 
 RESULT_MARKER = ".cosim-result"
 """The file in every committed result directory that lists the result's entries, one name per line."""
@@ -71,6 +71,28 @@ def check_output_path(path: str | os.PathLike, what: str = "--out") -> Path:
             if not parent.is_dir():
                 raise OutputError(f"{what} {p}: {parent} is a file, not a directory")
             break
+    return p
+
+
+def check_file_path(path: str | os.PathLike, what: str, make_parents: bool = False) -> Path:
+    """``path`` of a file to be written, as a Path; OutputError naming ``what`` (the option) when
+    it is empty or a directory, or when its directory is missing (``make_parents``: when it lies under a file) or
+    not writable.  Checked before any work, so that a bad path costs nothing."""
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise OutputError(f"{what}: empty path; give the file to write")
+    p = Path(text)
+    if p.is_dir():
+        raise OutputError(f"{what} {p}: is a directory; give a file name in it, e.g. {p / 'out.png'}")
+    parent = p.absolute().parent
+    if make_parents:  # the nearest that exists (the root does)
+        parent = next(d for d in p.absolute().parents if d.exists())
+    if not parent.exists():
+        raise OutputError(f"{what} {p}: the directory {parent} does not exist")
+    if not parent.is_dir():
+        raise OutputError(f"{what} {p}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{what} {p}: cannot write in {parent}")
     return p
 
 

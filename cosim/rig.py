@@ -26,7 +26,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .checking import Checker, close_matches
+from .checking import Checker, ScenarioError, close_matches, source_of
 from .contracts import Contract, ContractError, contract_for_fmu
 from .fmu_description import plant_variables, settable_parameters
 from .schema import REPO, resolve_path
@@ -96,8 +96,12 @@ def check_rig(c: Checker, plant: Mapping[str, Any], contract: Contract) -> RigPl
             if key in plant:
                 raise c.error(f"plant.{key}", 'is for plant.kind = "rig" (the plant here is plant.fmu, simulated)')
         return None
+    if "address" not in plant:  # required because of plant.kind: blamed where plant.kind was written
+        raise ScenarioError("plant.address", 'required for plant.kind = "rig" (the rig\'s host:port, e.g. '
+                                             '127.0.0.1:50000)', source_of("plant.kind", c.overridden, c.source))
+    address = c.string(plant, "address", "plant")  # its own error (not a string) is not wrapped again below
     try:
-        host, port = parse_address(c.string(plant, "address", "plant", what='plant.kind = "rig"'))
+        host, port = parse_address(address)
     except ValueError as e:
         raise c.error("plant.address", str(e)) from None
     table = c.table(plant, "rig", "plant")

@@ -228,11 +228,6 @@ def _plant(c: Checker, data: Mapping[str, Any]):
     settable = settable_parameters(variables)
     params = _parameters(c, c.table(plant, "parameters", "plant"), "plant.parameters", fmu, settable, contract,
                          variables)
-    if plant.get("kind") == "rig":  # the address before check_rig, whose parse error would wrap these two
-        if "address" not in plant:  # required because of plant.kind: blamed where plant.kind was written
-            raise ScenarioError("plant.address", 'required for plant.kind = "rig" (the rig\'s host:port, e.g. '
-                                                 '127.0.0.1:50000)', source_of("plant.kind", c.overridden, c.source))
-        c.string(plant, "address", "plant")
     return fmu, variables, contract, settable, params, check_rig(c, plant, contract)
 
 
