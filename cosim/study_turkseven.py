@@ -679,7 +679,14 @@ def _report(table, vs, figures, estimation, sens_table, shaping_table, doc, gain
             "feed-forward of the reference's rate (eqs. 12, 30) is an impulse for a step. A prefilter slow enough "
             "to spare the mode makes the step smooth but costs the 2 Hz sine its amplitude; a rate limit fast "
             "enough for the 2 Hz sine (188 N/s) turns the step into a ramp that rings the environment. The table "
-            "above gives the numbers for both controllers.")]
+            "above gives the numbers for both controllers."), (
+            "Why the steps go the wrong way first (undershoot, flagged): the feed-forward rate is extrapolated "
+            "by the line's delay (prediction_s, a Taylor series of the filtered rate); after a step's rate pulse "
+            "that extrapolation swings negative for tens of ms, and the valve, saturated on the pulse, is not on "
+            "the negative lobe, so the command reverses. The MSS adds its two-segment observer, which has no "
+            "transport delay: its force estimate arrives before the force. The prefilter removes the first cause "
+            "(undershoot ~0 %) at the cost of the 2 Hz amplitude; a reference preview (preview_s) removes it for "
+            "the SMC without that cost (README, \"The main job\").")]
     traces = [figures[k] for k in ("fig6", "fig7", "fig8", "fig9") if k in figures]
     sections.append(Section("Figures 6-9", figures=[(c, p) for c, p in traces]))
     if estimation:
