@@ -71,6 +71,9 @@ def freqresp(args) -> int:
         from .result_dir import check_file_path
 
         check_file_path(args.out, "--out", make_parents=True)
+        if Path(args.out).suffix.lower() == ".png":  # the plot goes to OUT with .png: it would overwrite the CSV
+            raise ValueError(f"--out {args.out}: is the Bode plot's name; give the CSV's path (e.g. "
+                             f"{Path(args.out).with_suffix('.csv')}), the plot is written next to it as .png")
     df = fr.line_volume_response(args.frequencies, args.line_length, args.line_diameter, args.end_volume,
                                  args.pressure, segments=args.segments, temperature=args.temperature,
                                  end_polytropic_exponent=args.end_exponent, line_model=args.line_model)

@@ -86,6 +86,10 @@ def test_freqresp_empty_out_is_refused(tmp_path):
     _one_error_line(run("--line-length", "2", "--end-volume", "0", "--frequencies", "1", "--out",
                         str(tmp_path / "adir")), f"--out {tmp_path / 'adir'}", "is a directory")
     _one_error_line(run("--grid", "--out", ""), "--out", "empty path")
+    # the plot goes next to the CSV as .png: an --out ending in .png would be both, the CSV overwritten
+    _one_error_line(run("--line-length", "2", "--end-volume", "0", "--frequencies", "1", "--out",
+                        str(tmp_path / "bode.png")), f"--out {tmp_path / 'bode.png'}", "give the CSV's path")
+    assert not (tmp_path / "bode.png").exists()
 
 
 @pytest.mark.parametrize("text", ["nan", "1,inf", "-inf"])
