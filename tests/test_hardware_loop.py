@@ -144,7 +144,8 @@ def test_the_watchdog_applies_the_safe_command_when_the_master_is_killed(tmp_pat
             master.wait()
     trips = [e for e in emu.events if e["event"] == "watchdog"]
     assert len(trips) == 1
-    assert trip["last_command_ns"] <= killed_ns < trip["trip_ns"]
+    # tripped after the kill; the last command is stamped when the server reads it, possibly just after the kill
+    assert killed_ns < trip["trip_ns"] and trip["last_command_ns"] < trip["trip_ns"]
     assert trip["period_ns"] == 5_000_000 and trip["quiet_ns"] >= WATCHDOG * 5_000_000
     assert trip["quiet_ns"] - WATCHDOG * 5_000_000 == trip["late_ns"] < 2 * WATCHDOG * 5_000_000
     assert end["reason"] == "watchdog" and end["safe_command"] == [0.0] and end["safe_applied"]

@@ -211,7 +211,9 @@ def test_the_watchdog_applies_the_safe_command_when_the_commander_is_killed():
             bench.kill()
     trips = [e for e in emu.events if e["event"] == "watchdog"]
     assert len(trips) == 1, "tripped while commands flowed, or more than once"
-    assert trip["last_command_ns"] <= killed_ns < trip["trip_ns"]
+    # tripped after the kill; the last command's arrival is stamped when the server reads it, which can be just
+    # after the kill (a datagram sent before it, read after it: 0.1 ms seen on a loaded CI machine)
+    assert killed_ns < trip["trip_ns"] and trip["last_command_ns"] < trip["trip_ns"]
     assert trip["quiet_ns"] >= periods * period * 1e9
     assert trip["quiet_ns"] - periods * period * 1e9 == trip["late_ns"]
     assert trip["late_ns"] < 0.1e9
